@@ -1,0 +1,1 @@
+"""SemiBEVSeg: semi-supervised monocular BEV semantic segmentation (OpenMMLab plugin)."""

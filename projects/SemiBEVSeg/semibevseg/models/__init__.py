@@ -1,0 +1,1 @@
+from .view_transformers import *  # noqa: F401,F403

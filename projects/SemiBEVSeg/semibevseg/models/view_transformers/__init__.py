@@ -1,0 +1,3 @@
+from .base_view_transformer import BaseViewTransformer
+
+__all__ = ['BaseViewTransformer']

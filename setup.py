@@ -1,0 +1,9 @@
+from setuptools import find_packages, setup
+
+setup(
+    name='semibevseg',
+    version='0.1.0',
+    description='Semi-supervised monocular BEV semantic segmentation on nuScenes (OpenMMLab plugin)',
+    packages=find_packages(include=['projects', 'projects.*']),
+    python_requires='>=3.10',
+)
