@@ -1,0 +1,6 @@
+from .checkpoint_safety import (checkpoint_safe_globals, history_buffer_getattr,
+                                register_checkpoint_safe_globals)
+from .config_loading import load_config
+
+__all__ = ['checkpoint_safe_globals', 'history_buffer_getattr', 'register_checkpoint_safe_globals',
+           'load_config']

@@ -1,0 +1,36 @@
+"""Bad config paths and mistyped --cfg-options keys fail with messages that name them."""
+import os
+import subprocess
+import sys
+
+import pytest
+
+from projects.SemiBEVSeg.semibevseg.engine import load_config
+
+REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
+RUNTIME = os.path.join(REPO_ROOT, 'configs', '_base_', 'default_runtime.py')
+
+
+def test_missing_config_names_the_path() -> None:
+    with pytest.raises(FileNotFoundError, match='configs/does_not_exist.py'):
+        load_config('configs/does_not_exist.py')
+
+
+def test_unknown_top_level_cfg_option_names_the_key() -> None:
+    with pytest.raises(KeyError, match='trian_dataloader'):
+        load_config(RUNTIME, {'trian_dataloader.batch_size': 2})
+
+
+def test_known_cfg_option_is_merged() -> None:
+    cfg = load_config(RUNTIME, {'default_hooks.logger.interval': 7})
+    assert cfg.default_hooks.logger.interval == 7
+
+
+@pytest.mark.parametrize('tool', ['train.py', 'test.py'])
+def test_tools_report_missing_config(tool: str) -> None:
+    args = [sys.executable, os.path.join(REPO_ROOT, 'tools', tool), 'configs/nope.py']
+    if tool == 'test.py':
+        args.append('nope.pth')
+    result = subprocess.run(args, capture_output=True, text=True, cwd=REPO_ROOT)
+    assert result.returncode != 0
+    assert "config file not found: 'configs/nope.py'" in result.stderr
