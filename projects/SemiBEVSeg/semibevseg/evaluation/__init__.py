@@ -1,0 +1,3 @@
+from .metrics import BEVSegMetric
+
+__all__ = ['BEVSegMetric']

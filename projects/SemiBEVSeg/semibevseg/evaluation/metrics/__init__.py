@@ -1,0 +1,3 @@
+from .bev_seg_metric import BEVSegMetric
+
+__all__ = ['BEVSegMetric']

@@ -1,0 +1,3 @@
+from .group_norm_resnet import GroupNormResNet
+
+__all__ = ['GroupNormResNet']

@@ -1,0 +1,3 @@
+from .dice_bev_head import DiceBEVHead
+
+__all__ = ['DiceBEVHead']

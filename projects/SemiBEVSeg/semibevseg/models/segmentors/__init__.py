@@ -1,0 +1,3 @@
+from .bev_segmentor import BEVSegmentor
+
+__all__ = ['BEVSegmentor']
