@@ -45,6 +45,7 @@ class ToyRegressor(BaseModel):
 
 
 def build_runner(work_dir: str, max_iters: int, resume: bool = False, load_from: str = None) -> Runner:
+    torch.manual_seed(0)  # the model is built before the Runner seeds
     return Runner(
         model=ToyRegressor(),
         work_dir=work_dir,
