@@ -1,0 +1,146 @@
+"""Conjoint rotation: yaw the camera virtually, warping the image and rotating the BEV label with it."""
+import math
+from typing import Optional, Tuple
+
+import cv2
+import numpy as np
+from mmcv.transforms import BaseTransform
+from mmcv.transforms.utils import cache_randomness
+from mmdet3d.registry import TRANSFORMS
+
+from ...structures import BEVGrid, check_intrinsics, yaw_homography, yaw_rotation
+
+BORDER_MODES = {'replicate': cv2.BORDER_REPLICATE, 'zero': cv2.BORDER_CONSTANT, 'reflect': cv2.BORDER_REFLECT}
+
+# cv2 puts pixel centres on integers, the project on i + 0.5 (architecture.md): u_cv2 = u - 0.5.
+_CONTINUOUS_TO_CV2 = np.array([[1.0, 0.0, -0.5], [0.0, 1.0, -0.5], [0.0, 0.0, 1.0]])
+
+
+def warp_image_by_yaw(img: np.ndarray, cam2img: np.ndarray, alpha: float,
+                      border_mode: str = 'replicate') -> Tuple[np.ndarray, np.ndarray]:
+    """Image seen by the camera yawed by ``alpha`` about its own y axis (same K).
+
+    Args:
+        img: ``H x W x C`` image.
+        cam2img: 3 x 3 intrinsics of ``img``.
+        alpha: Yaw in radians (:func:`yaw_rotation` convention).
+        border_mode: ``'replicate'``, ``'zero'`` or ``'reflect'`` for pixels that come from outside.
+
+    Returns:
+        ``(warped, H1)``: the ``H x W x C`` warped image and the 3 x 3 homography ``K R K^-1`` that maps
+        continuous original pixels to continuous rotated pixels.
+    """
+    homography = yaw_homography(cam2img, alpha)
+    homography_cv2 = _CONTINUOUS_TO_CV2 @ homography @ np.linalg.inv(_CONTINUOUS_TO_CV2)
+    height, width = img.shape[:2]
+    warped = cv2.warpPerspective(img, homography_cv2, (width, height), flags=cv2.INTER_LINEAR,
+                                 borderMode=BORDER_MODES[border_mode], borderValue=0)
+    if warped.ndim < img.ndim:  # cv2 drops a trailing channel axis of size 1
+        warped = warped[..., None]
+    return warped, homography
+
+
+def rotate_bev_label(labels: np.ndarray, valid: np.ndarray, alpha: float,
+                     grid: BEVGrid) -> Tuple[np.ndarray, np.ndarray]:
+    """BEV label in the frame of the camera yawed by ``alpha`` (rotation about the camera origin).
+
+    Each output cell takes the label of the input cell containing the pre-image of its centre (nearest);
+    cells whose pre-image lies outside the grid are invalid and carry no class.
+
+    Args:
+        labels: ``C x Z x X`` boolean class masks.
+        valid: ``Z x X`` boolean validity.
+        alpha: Yaw in radians (:func:`yaw_rotation` convention).
+        grid: The grid both maps live on.
+
+    Returns:
+        ``(labels, valid)`` rotated, same shapes and dtype.
+    """
+    x_out, z_out = grid.cell_centres()
+    # R maps original camera points to the yawed frame; its x-z block transposed maps them back.
+    rotation_xz = yaw_rotation(alpha)[np.ix_([0, 2], [0, 2])]
+    x_src = rotation_xz[0, 0] * x_out + rotation_xz[1, 0] * z_out
+    z_src = rotation_xz[0, 1] * x_out + rotation_xz[1, 1] * z_out
+    col, row = grid.metric_to_cell(x_src, z_src)
+    col, row = np.floor(col).astype(np.int64), np.floor(row).astype(np.int64)
+    inside = (col >= 0) & (col < grid.num_cols) & (row >= 0) & (row < grid.num_rows)
+    col, row = np.where(inside, col, 0), np.where(inside, row, 0)
+    rotated_labels = labels[:, row, col] & inside[None]
+    rotated_valid = valid[row, col] & inside
+    return rotated_labels, rotated_valid
+
+
+@TRANSFORMS.register_module()
+class ConjointRotation(BaseTransform):
+    """Virtually yaw the camera: image by ``H1 = K R K^-1``, BEV label and validity by ``R``.
+
+    With probability ``prob`` an angle ``alpha ~ U(-alpha_max, alpha_max)`` is drawn; the image is warped
+    (bilinear) and, for labeled samples, ``gt_bev_seg`` / ``gt_bev_valid`` are rotated about the camera
+    origin (nearest). ``cam2img`` is unchanged: the virtual camera has the same intrinsics. Unlabeled
+    samples (no ``gt_bev_seg``) get the image warp only. A sample that is not drawn is returned untouched
+    (no warp, no copy). Either way the results record ``conjoint_rotation_angle`` (radians, 0 when not
+    drawn) and ``conjoint_rotation_homography`` (3 x 3 ``H1`` in continuous pixels, identity when not
+    drawn), so the geometry travels as a matrix, not a flag.
+
+    Required keys: ``img``, ``cam2img``; optional ``gt_bev_seg`` (``C x Z x X`` bool) with
+    ``gt_bev_valid`` (``Z x X`` bool). Modified keys: ``img``, ``gt_bev_seg``, ``gt_bev_valid``. Added keys:
+    ``conjoint_rotation_angle``, ``conjoint_rotation_homography``.
+
+    Args:
+        alpha_max: Largest yaw in degrees (paper: 35).
+        prob: Probability of rotating a sample (paper: 0.5).
+        border_mode: Image border for pixels from outside the original view: ``'replicate'`` (default),
+            ``'zero'`` or ``'reflect'``.
+        bev_grid: Grid of the BEV label (:class:`BEVGrid` keyword arguments).
+    """
+
+    def __init__(self, alpha_max: float = 35.0, prob: float = 0.5, border_mode: str = 'replicate',
+                 bev_grid: dict = dict()) -> None:
+        if not 0.0 <= prob <= 1.0:
+            raise ValueError(f'ConjointRotation prob must lie in [0, 1], got {prob}')
+        if not 0.0 <= alpha_max < 90.0:
+            raise ValueError(f'ConjointRotation alpha_max must lie in [0, 90) degrees, got {alpha_max}')
+        if border_mode not in BORDER_MODES:
+            raise ValueError(f'ConjointRotation border_mode must be one of {sorted(BORDER_MODES)}, '
+                             f'got {border_mode!r}')
+        self.alpha_max = alpha_max
+        self.prob = prob
+        self.border_mode = border_mode
+        self.bev_grid = BEVGrid(**bev_grid)
+
+    @cache_randomness
+    def _sample_angle(self) -> Optional[float]:
+        """A yaw in radians, or ``None`` when this sample is not rotated."""
+        if np.random.rand() >= self.prob:
+            return None
+        return math.radians(np.random.uniform(-self.alpha_max, self.alpha_max))
+
+    def transform(self, results: dict) -> dict:
+        """Rotate one sample (see the class docstring)."""
+        alpha = self._sample_angle()
+        if alpha is None:
+            results['conjoint_rotation_angle'] = 0.0
+            results['conjoint_rotation_homography'] = np.eye(3)
+            return results
+        check_intrinsics(results['cam2img'], name=f"cam2img of {results.get('img_path', 'a sample')}")
+        results['img'], homography = warp_image_by_yaw(results['img'], results['cam2img'], alpha,
+                                                       self.border_mode)
+        if 'gt_bev_seg' in results:
+            labels, valid = results['gt_bev_seg'], results.get('gt_bev_valid')
+            if valid is None or labels.shape[1:] != self.bev_grid.shape or valid.shape != self.bev_grid.shape:
+                raise ValueError(
+                    f"ConjointRotation expects gt_bev_seg C x {self.bev_grid.shape} and gt_bev_valid "
+                    f"{self.bev_grid.shape} for {results.get('img_path', 'a sample')}, got "
+                    f"{labels.shape} and {None if valid is None else valid.shape}")
+            results['gt_bev_seg'], results['gt_bev_valid'] = rotate_bev_label(labels, valid, alpha,
+                                                                               self.bev_grid)
+        elif results.get('is_labeled', False):
+            raise KeyError(f"ConjointRotation got a labeled sample without gt_bev_seg "
+                           f"({results.get('img_path', 'unknown image')}): load the BEV label before it")
+        results['conjoint_rotation_angle'] = alpha
+        results['conjoint_rotation_homography'] = homography
+        return results
+
+    def __repr__(self) -> str:
+        return (f'{self.__class__.__name__}(alpha_max={self.alpha_max}, prob={self.prob}, '
+                f'border_mode={self.border_mode!r}, bev_grid={self.bev_grid.to_dict()})')

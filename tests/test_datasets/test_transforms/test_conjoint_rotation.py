@@ -1,0 +1,204 @@
+"""Conjoint rotation: the image warp, the label rotation and the camera yaw must be one geometry."""
+import math
+
+import numpy as np
+import pytest
+
+from projects.SemiBEVSeg.semibevseg.datasets.transforms.conjoint_rotation import (ConjointRotation,
+                                                                                  rotate_bev_label,
+                                                                                  warp_image_by_yaw)
+from projects.SemiBEVSeg.semibevseg.structures import BEVGrid, project_to_image, yaw_homography, yaw_rotation
+
+# nuScenes CAM_FRONT resized to 800 x 600.
+K = np.array([[633.2, 0.0, 408.15], [0.0, 844.27, 327.67], [0.0, 0.0, 1.0]])
+HEIGHT, WIDTH = 600, 800
+GRID = BEVGrid()
+CAMERA_HEIGHT = 1.5  # ground plane at y = 1.5 m (camera y points down)
+
+
+def coordinate_image() -> np.ndarray:
+    """H x W x 3 float32 image whose channels 0, 1 hold each pixel centre's own ``(u, v)`` (i + 0.5).
+
+    Bilinear interpolation reproduces a linear function exactly, so a warped coordinate image reads,
+    at every output pixel, the continuous source coordinate the warp took it from.
+    """
+    v, u = np.mgrid[0:HEIGHT, 0:WIDTH] + 0.5
+    return np.stack([u, v, np.zeros_like(u)], -1).astype(np.float32)
+
+
+def sample_bilinear(img: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Value of ``img`` at a continuous pixel coordinate (centres at i + 0.5), interior points only."""
+    col, row = point[0] - 0.5, point[1] - 0.5
+    c0, r0 = int(np.floor(col)), int(np.floor(row))
+    fc, fr = col - c0, row - r0
+    top = (1 - fc) * img[r0, c0] + fc * img[r0, c0 + 1]
+    bottom = (1 - fc) * img[r0 + 1, c0] + fc * img[r0 + 1, c0 + 1]
+    return (1 - fr) * top + fr * bottom
+
+
+# cv2 interpolates with 1/32-pixel fixed-point weights: up to 1/64 px of error on a correct warp, while
+# warping with cv2's integer pixel centres instead of the project's continuous ones errs by 0.07-0.23 px.
+WARP_TOLERANCE = 0.02
+
+
+def disc_label(centre_xz: np.ndarray, radius: float) -> np.ndarray:
+    """``1 x Z x X`` mask of the cells whose centres lie within ``radius`` of a ground point."""
+    x, z = GRID.cell_centres()
+    return (np.hypot(x - centre_xz[0], z - centre_xz[1]) <= radius)[None]
+
+
+def mask_centroid(mask: np.ndarray) -> np.ndarray:
+    x, z = GRID.cell_centres()
+    return np.array([x[mask].mean(), z[mask].mean()])
+
+
+def rotated_once(results: dict, alpha_max: float = 35.0, seed: int = 3, **kwargs) -> dict:
+    np.random.seed(seed)
+    return ConjointRotation(alpha_max=alpha_max, prob=1.0, **kwargs)(results)
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2, 5])
+def test_ground_point_pixel_moves_by_the_yaw_homography(seed: int) -> None:
+    ground_point = np.array([1.0, CAMERA_HEIGHT, 14.0])
+    pixel = project_to_image(K, ground_point[None])[0]
+    # 25 degrees keeps the point in view of the yawed camera (half field of view ~32 degrees).
+    results = rotated_once(dict(img=coordinate_image(), cam2img=K.copy()), alpha_max=25.0, seed=seed)
+    alpha = results['conjoint_rotation_angle']
+    assert 0 < abs(alpha) <= math.radians(25)
+    homography = results['conjoint_rotation_homography']
+    np.testing.assert_allclose(homography, yaw_homography(K, alpha))
+    mapped = homography @ np.r_[pixel, 1.0]
+    rotated_pixel = mapped[:2] / mapped[2]
+    # The same pixel is where the yawed camera sees the ground point: image warp == camera rotation.
+    np.testing.assert_allclose(rotated_pixel,
+                               project_to_image(K, (yaw_rotation(alpha) @ ground_point)[None])[0])
+    assert 10 < rotated_pixel[0] < WIDTH - 10
+    # The rotated image at H1 p shows what the original showed at p.
+    np.testing.assert_allclose(sample_bilinear(results['img'], rotated_pixel)[:2], pixel, atol=WARP_TOLERANCE)
+    np.testing.assert_array_equal(results['cam2img'], K)
+
+
+@pytest.mark.parametrize('alpha_degrees', [-30.0, -5.0, 5.0, 30.0])
+def test_every_rotated_pixel_comes_from_the_inverse_homography(alpha_degrees: float) -> None:
+    alpha = math.radians(alpha_degrees)
+    warped, homography = warp_image_by_yaw(coordinate_image(), K, alpha)
+    v, u = np.mgrid[0:HEIGHT, 0:WIDTH] + 0.5
+    source = np.stack([u, v, np.ones_like(u)], -1) @ np.linalg.inv(homography).T
+    source = source[..., :2] / source[..., 2:]
+    inside = ((source[..., 0] > 1) & (source[..., 0] < WIDTH - 1) & (source[..., 1] > 1)
+              & (source[..., 1] < HEIGHT - 1))
+    assert inside.mean() > 0.5
+    np.testing.assert_allclose(warped[..., :2][inside], source[inside], atol=WARP_TOLERANCE)
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2, 5])
+def test_ground_point_cell_moves_by_the_yaw_rotation(seed: int) -> None:
+    ground_xz = np.array([2.625, 14.125])  # a cell centre
+    labels = np.repeat(disc_label(ground_xz, 3.0), 14, axis=0)
+    labels[1:] = False
+    valid = np.ones(GRID.shape, dtype=bool)
+    results = rotated_once(dict(img=np.zeros((HEIGHT, WIDTH, 3), np.uint8), cam2img=K.copy(),
+                                gt_bev_seg=labels, gt_bev_valid=valid, is_labeled=True), seed=seed)
+    alpha = results['conjoint_rotation_angle']
+    rotated_xz = yaw_rotation(alpha)[np.ix_([0, 2], [0, 2])] @ ground_xz
+    rotated = results['gt_bev_seg']
+    assert rotated.dtype == bool and rotated.shape == labels.shape and not rotated[1:].any()
+    # A half-cell (0.125 m) or one-cell centre error, or a wrong sign, moves the centroid far beyond this.
+    np.testing.assert_allclose(mask_centroid(rotated[0]), rotated_xz, atol=0.03)
+    direct = disc_label(rotated_xz, 3.0)[0]
+    iou = (direct & rotated[0]).sum() / (direct | rotated[0]).sum()
+    assert iou >= 0.9
+
+
+def test_cells_from_outside_the_grid_become_invalid() -> None:
+    labels = np.ones((14, *GRID.shape), dtype=bool)
+    valid = np.ones(GRID.shape, dtype=bool)
+    alpha = math.radians(30)
+    rotated_labels, rotated_valid = rotate_bev_label(labels, valid, alpha, GRID)
+    x, z = GRID.cell_centres()
+    source = np.stack([x.ravel(), np.zeros(x.size), z.ravel()]).T @ yaw_rotation(alpha)  # R^T p'
+    inside = ((source[:, 0] > GRID.x_min) & (source[:, 0] < GRID.x_max) & (source[:, 2] > GRID.z_min)
+              & (source[:, 2] < GRID.z_max)).reshape(GRID.shape)
+    np.testing.assert_array_equal(rotated_valid, inside)
+    np.testing.assert_array_equal(rotated_labels, np.broadcast_to(inside, labels.shape))
+    # The far-left corner comes from beyond z_max for a camera yawed right; a near centre cell stays.
+    assert not rotated_valid[-1, 0] and rotated_valid[10, GRID.num_cols // 2]
+
+
+def test_invalid_cells_rotate_with_the_label() -> None:
+    labels = np.zeros((14, *GRID.shape), dtype=bool)
+    x, z = GRID.cell_centres()
+    valid = x > 0  # only the right half was seen
+    alpha = math.radians(-20)
+    _, rotated_valid = rotate_bev_label(labels, valid, alpha, GRID)
+    source = np.stack([x, np.zeros_like(x), z], -1) @ yaw_rotation(alpha)  # R^T p' per cell
+    inside = ((source[..., 0] > GRID.x_min) & (source[..., 0] < GRID.x_max) & (source[..., 2] > GRID.z_min)
+              & (source[..., 2] < GRID.z_max))
+    away_from_edges = inside & (np.abs(source[..., 0]) > 0.2)  # nearest sampling decides on the edge itself
+    np.testing.assert_array_equal(rotated_valid[away_from_edges], source[..., 0][away_from_edges] > 0)
+    assert not rotated_valid[~inside].any()
+
+
+def test_unlabeled_samples_get_the_image_warp_only() -> None:
+    img = np.full((HEIGHT, WIDTH, 3), 7, np.uint8)
+    img[:, WIDTH // 2:] = 200
+    results = rotated_once(dict(img=img, cam2img=K.copy(), is_labeled=False))
+    assert 'gt_bev_seg' not in results and 'gt_bev_valid' not in results
+    assert results['img'].shape == img.shape and results['img'].dtype == np.uint8
+    assert not np.array_equal(results['img'], img)
+
+
+def test_not_sampled_means_no_work_and_an_identity_record() -> None:
+    img = np.zeros((HEIGHT, WIDTH, 3), np.uint8)
+    labels = np.zeros((14, *GRID.shape), dtype=bool)
+    valid = np.ones(GRID.shape, dtype=bool)
+    results = ConjointRotation(prob=0.0)(dict(img=img, cam2img=K, gt_bev_seg=labels, gt_bev_valid=valid))
+    assert results['img'] is img and results['gt_bev_seg'] is labels and results['gt_bev_valid'] is valid
+    assert results['conjoint_rotation_angle'] == 0.0
+    np.testing.assert_array_equal(results['conjoint_rotation_homography'], np.eye(3))
+
+
+def test_angles_are_uniform_within_alpha_max_with_probability_p() -> None:
+    np.random.seed(0)
+    transform = ConjointRotation(alpha_max=20.0, prob=0.5)
+    img = np.zeros((8, 8, 3), np.uint8)
+    small_K = np.array([[10.0, 0, 4], [0, 10, 4], [0, 0, 1]])
+    angles = np.array([transform(dict(img=img, cam2img=small_K))['conjoint_rotation_angle']
+                       for _ in range(400)])
+    rotated = angles[angles != 0]
+    assert 150 < rotated.size < 250
+    assert np.abs(rotated).max() <= math.radians(20) and (rotated > 0).sum() > 50 and (rotated < 0).sum() > 50
+
+
+@pytest.mark.parametrize('border_mode', ['replicate', 'zero', 'reflect'])
+def test_border_modes_fill_pixels_from_outside_the_view(border_mode: str) -> None:
+    # Value = 100 + 10 * column index, so the fill reveals which source column was used.
+    img = np.repeat((100.0 + 10.0 * np.arange(WIDTH, dtype=np.float32))[None, :, None], HEIGHT, axis=0)
+    alpha = math.radians(-25)  # camera yawed left: the left image border comes from outside the view
+    warped, homography = warp_image_by_yaw(img, K, alpha, border_mode)
+    out_pixel = np.array([3.5, 300.5])  # continuous centre of column 3, row 300
+    source = np.linalg.solve(homography, np.r_[out_pixel, 1.0])
+    source_u = source[0] / source[2]
+    assert source_u < -10  # well outside the original image
+    value = warped[300, 3, 0]
+    source_column_cv2 = source_u - 0.5
+    # cv2's BORDER_REFLECT maps column -k (integer centres) to k - 1.
+    expected = {'replicate': 100.0, 'zero': 0.0, 'reflect': 100.0 + 10.0 * (-source_column_cv2 - 1)}
+    assert value == pytest.approx(expected[border_mode], abs=10.0)
+
+
+def test_bad_arguments_and_inputs_are_named() -> None:
+    with pytest.raises(ValueError, match='border_mode'):
+        ConjointRotation(border_mode='wrap')
+    with pytest.raises(ValueError, match='prob'):
+        ConjointRotation(prob=1.5)
+    with pytest.raises(ValueError, match='alpha_max'):
+        ConjointRotation(alpha_max=120)
+    img = np.zeros((HEIGHT, WIDTH, 3), np.uint8)
+    with pytest.raises(KeyError, match='gt_bev_seg'):
+        rotated_once(dict(img=img, cam2img=K, is_labeled=True, img_path='a.jpg'))
+    with pytest.raises(ValueError, match='gt_bev_valid'):
+        rotated_once(dict(img=img, cam2img=K, gt_bev_seg=np.zeros((14, 98, 100), bool),
+                          gt_bev_valid=np.ones((98, 100), bool)))
+    with pytest.raises(ValueError, match='cam2img of b.jpg'):
+        rotated_once(dict(img=img, cam2img=np.diag([0.0, 1.0, 1.0]), img_path='b.jpg'))
