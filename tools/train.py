@@ -11,12 +11,11 @@ import sys
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
 
-import torch
 from mmengine.config import DictAction
 from mmengine.registry import RUNNERS
 from mmengine.runner import Runner
 
-from projects.SemiBEVSeg.semibevseg.engine import load_config
+from projects.SemiBEVSeg.semibevseg.engine import configure_launch, load_config
 
 
 def parse_args() -> argparse.Namespace:
@@ -44,13 +43,7 @@ def main() -> None:
         cfg = load_config(args.config, args.cfg_options)
     except (FileNotFoundError, KeyError) as error:
         sys.exit(f'error: {error.args[0]}')
-    cfg.launcher = args.launcher
-    if args.launcher != 'none' and not torch.cuda.is_available():
-        cfg.env_cfg.setdefault('dist_cfg', {})['backend'] = 'gloo'  # NCCL needs GPUs
-    if args.work_dir is not None:
-        cfg.work_dir = args.work_dir
-    elif cfg.get('work_dir') is None:
-        cfg.work_dir = osp.join('./work_dirs', osp.splitext(osp.basename(args.config))[0])
+    configure_launch(cfg, args.config, args.launcher, args.work_dir)
     if args.amp:
         cfg.optim_wrapper.type = 'AmpOptimWrapper'
         cfg.optim_wrapper.loss_scale = 'dynamic'

@@ -1,6 +1,7 @@
 from .checkpoint_safety import (checkpoint_safe_globals, history_buffer_getattr,
                                 register_checkpoint_safe_globals)
 from .config_loading import load_config
+from .launch import configure_launch
 
 __all__ = ['checkpoint_safe_globals', 'history_buffer_getattr', 'register_checkpoint_safe_globals',
-           'load_config']
+           'load_config', 'configure_launch']
