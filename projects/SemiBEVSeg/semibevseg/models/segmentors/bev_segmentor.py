@@ -40,7 +40,7 @@ class BEVSegmentor(BaseModel):
         self.view_transformer = MODELS.build(view_transformer)
         self.decoder = MODELS.build(decoder)
         self.head = MODELS.build(head)
-        self.test_cfg = dict(threshold=0.5, **(test_cfg or {}))
+        self.test_cfg = {'threshold': 0.5, **(test_cfg or {})}
 
     # ----------------------------------------------------------------------------------------------- parts
     def extract_image_features(self, imgs: torch.Tensor) -> List[torch.Tensor]:

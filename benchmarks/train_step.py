@@ -1,0 +1,207 @@
+"""Seconds per training iteration, peak memory and inference images/s of a BEV segmentor config.
+
+Runs the model's real ``train_step`` (data preprocessor, loss, backward, optimiser update through the
+config's optim wrapper) and ``test_step`` on random images of the config's input size with nuScenes-like
+intrinsics and random labels. Each batch size runs in a fresh process so its peak RSS is its own.
+Prints one JSON document (and writes it with ``--out``).
+
+Examples:
+    python benchmarks/train_step.py --batch-sizes 1 2
+    python benchmarks/train_step.py --config configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py
+    python benchmarks/train_step.py --device cuda --amp --batch-sizes 4 8
+"""
+import argparse
+import json
+import os
+import os.path as osp
+import platform
+import resource
+import subprocess
+import sys
+import time
+from typing import Callable, Dict, List
+
+sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
+
+import numpy as np
+import torch
+
+REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..'))
+DEFAULT_CONFIG = 'configs/pon/pon_r50-fpn_8xb4-25e_nus-bevseg.py'
+# nuScenes CAM_FRONT intrinsics of the 1600 x 900 image; scaled per axis to the input size.
+NUSCENES_K = np.array([[1266.42, 0.0, 816.27], [0.0, 1266.42, 491.51], [0.0, 0.0, 1.0]])
+
+
+def parse_args(argv: List[str] = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--config', default=DEFAULT_CONFIG, help='model config (default: full PON r50)')
+    parser.add_argument('--batch-sizes', type=int, nargs='+', default=[2])
+    parser.add_argument('--input-size', type=int, nargs=2, metavar=('W', 'H'), default=None,
+                        help='network input size; default: the config\'s input_size, else 800 600')
+    parser.add_argument('--iters', type=int, default=3, help='timed training iterations per batch size')
+    parser.add_argument('--warmup', type=int, default=1, help='untimed iterations first')
+    parser.add_argument('--infer-iters', type=int, default=3, help='timed inference batches')
+    parser.add_argument('--step', default='sup', choices=sorted(STEPS), help='which training step to time')
+    parser.add_argument('--device', default='auto', choices=['auto', 'cpu', 'cuda'])
+    parser.add_argument('--amp', action='store_true', help='bf16/fp16 autocast (CUDA)')
+    parser.add_argument('--threads', type=int, default=None, help='torch CPU threads (default: torch\'s)')
+    parser.add_argument('--cfg-options', nargs='+', default=[], help='key=value config overrides')
+    parser.add_argument('--out', help='also write the JSON here')
+    parser.add_argument('--worker', action='store_true', help=argparse.SUPPRESS)
+    return parser.parse_args(argv)
+
+
+def load_model_config(args: argparse.Namespace):
+    from mmengine.config import DictAction
+    from projects.SemiBEVSeg.semibevseg.engine import load_config
+    options = {}
+    if args.cfg_options:
+        namespace = argparse.Namespace()
+        DictAction(option_strings=[], dest='options')(None, namespace, args.cfg_options)
+        options = namespace.options
+    return load_config(args.config, options or None)
+
+
+def make_batch(batch_size: int, width: int, height: int, seed: int = 0) -> dict:
+    """Random uint8 images, per-sample K (slightly different focal / principal point) and random labels."""
+    from mmdet3d.structures import Det3DDataSample
+    from mmengine.structures import PixelData
+    generator = torch.Generator().manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    samples = []
+    for index in range(batch_size):
+        K = NUSCENES_K.copy()
+        K[0] *= width / 1600
+        K[1] *= height / 900
+        K[:2, :2] *= 1 + rng.uniform(-0.01, 0.01)
+        sample = Det3DDataSample(metainfo=dict(cam2img=K.tolist(), img_shape=(height, width),
+                                               ori_shape=(height, width), img_path=f'random_{index}.jpg',
+                                               is_labeled=True))
+        sample.gt_bev_seg = PixelData(label=torch.rand(14, 196, 200, generator=generator) > 0.9,
+                                      valid=torch.rand(1, 196, 200, generator=generator) > 0.2)
+        samples.append(sample)
+    imgs = [torch.randint(0, 256, (3, height, width), dtype=torch.uint8, generator=generator)
+            for _ in range(batch_size)]
+    return dict(inputs=dict(img=imgs), data_samples=samples)
+
+
+def supervised_step(model, optim_wrapper, batch_size: int, width: int, height: int) -> Callable[[], None]:
+    """One call = one labeled training iteration through ``model.train_step``."""
+    def step() -> None:
+        model.train_step(make_batch(batch_size, width, height), optim_wrapper)
+    return step
+
+
+# Training steps a benchmark can time; the semi-supervised step registers itself here.
+STEPS: Dict[str, Callable] = {'sup': supervised_step}
+
+
+def peak_rss_bytes() -> int:
+    usage = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return usage if platform.system() == 'Darwin' else usage * 1024
+
+
+def synchronize(device: torch.device) -> None:
+    if device.type == 'cuda':
+        torch.cuda.synchronize(device)
+
+
+def run_worker(args: argparse.Namespace) -> dict:
+    """Time one batch size in this process."""
+    from mmengine.optim import build_optim_wrapper
+    from mmengine.registry import DefaultScope
+    from mmdet3d.registry import MODELS
+    import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    device = torch.device('cuda' if args.device == 'cuda' or (args.device == 'auto' and torch.cuda.is_available())
+                          else 'cpu')
+    cfg = load_model_config(args)
+    width, height = args.input_size or cfg.get('input_size', (800, 600))
+    batch_size = args.batch_sizes[0]
+    DefaultScope.get_instance('benchmark', scope_name=cfg.get('default_scope', 'mmdet3d'))
+    torch.manual_seed(0)
+    model = MODELS.build(cfg.model).to(device)  # random weights: speed does not depend on them
+    optim_cfg = cfg.optim_wrapper.copy()
+    if args.amp:
+        optim_cfg.update(type='AmpOptimWrapper', loss_scale='dynamic')
+    optim_wrapper = build_optim_wrapper(model, optim_cfg)
+    step = STEPS[args.step](model, optim_wrapper, batch_size, width, height)
+    if device.type == 'cuda':
+        torch.cuda.reset_peak_memory_stats(device)
+
+    model.train()
+    for _ in range(args.warmup):
+        step()
+    synchronize(device)
+    times = []
+    for _ in range(args.iters):
+        start = time.perf_counter()
+        step()
+        synchronize(device)
+        times.append(time.perf_counter() - start)
+    train_cuda_peak = torch.cuda.max_memory_allocated(device) if device.type == 'cuda' else None
+
+    model.eval()
+    batch = make_batch(batch_size, width, height, seed=1)
+    with torch.no_grad():
+        model.test_step(batch)
+        synchronize(device)
+        start = time.perf_counter()
+        for _ in range(args.infer_iters):
+            model.test_step(batch)
+        synchronize(device)
+        infer_time = time.perf_counter() - start
+    result = dict(
+        batch_size=batch_size,
+        seconds_per_iter=float(np.mean(times)),
+        seconds_per_iter_median=float(np.median(times)),
+        seconds_per_iter_all=[round(t, 4) for t in times],
+        inference_images_per_s=batch_size * args.infer_iters / infer_time,
+        peak_rss_gb=peak_rss_bytes() / 1e9)
+    if device.type == 'cuda':
+        result['cuda_peak_train_gb'] = train_cuda_peak / 1e9
+        result['cuda_peak_gb'] = torch.cuda.max_memory_allocated(device) / 1e9
+    return result
+
+
+def main() -> None:
+    args = parse_args()
+    if args.worker:
+        print(json.dumps(run_worker(args)))
+        return
+    results = []
+    for batch_size in args.batch_sizes:
+        argv = [sys.executable, osp.abspath(__file__), '--worker', '--batch-sizes', str(batch_size)]
+        for name in ('config', 'iters', 'warmup', 'infer_iters', 'step', 'device', 'threads'):
+            value = getattr(args, name)
+            if value is not None:
+                argv += [f'--{name.replace("_", "-")}', str(value)]
+        if args.input_size:
+            argv += ['--input-size', *map(str, args.input_size)]
+        if args.amp:
+            argv.append('--amp')
+        if args.cfg_options:
+            argv += ['--cfg-options', *args.cfg_options]
+        completed = subprocess.run(argv, cwd=REPO_ROOT, capture_output=True, text=True)
+        if completed.returncode != 0:
+            sys.exit(f'benchmark worker for batch size {batch_size} failed:\n{completed.stderr[-4000:]}')
+        results.append(json.loads(completed.stdout.strip().splitlines()[-1]))
+    report = dict(
+        benchmark='train_step', config=args.config, step=args.step, amp=args.amp,
+        input_size=args.input_size, torch=torch.__version__, threads=args.threads or torch.get_num_threads(),
+        device=(torch.cuda.get_device_name(0) if torch.cuda.is_available() and args.device != 'cpu'
+                else platform.processor() or platform.machine()),
+        results=results)
+    text = json.dumps(report, indent=2)
+    print(text)
+    if args.out:
+        tmp = args.out + '.tmp'
+        with open(tmp, 'w') as f:
+            f.write(text + '\n')
+        os.replace(tmp, args.out)
+
+
+if __name__ == '__main__':
+    main()
