@@ -1,0 +1,136 @@
+"""Entry point: write a synthetic nuScenes-format dataroot.
+
+Order of writing: sensor files (by parallel workers, one keyframe per task), then maps, then the tables
+and the split. Every file is written atomically and the tables only after everything they point to, so
+an interrupted run never leaves a dataroot the devkit would load with missing or half-written files.
+Outputs depend only on the arguments (not on ``workers``): files are byte-identical across runs.
+"""
+import json
+import multiprocessing
+import os
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from .renderer import CameraRays, encode_jpeg, render_camera
+from .lidar import cast_sweep
+from .sensors import IMAGE_HEIGHT, IMAGE_WIDTH
+from .tables import LidarStats, build_tables, map_filename
+from .world import SyntheticWorld, WorldConfig
+from .writer import atomic_write_bytes, atomic_write_json, atomic_write_png, map_expansion_json, write_tables
+
+DEFAULT_SCENES = 8
+DEFAULT_SAMPLES_PER_SCENE = 20
+DEFAULT_RENDER_SCALE = 0.5
+SPLIT_FILENAME = 'semibevseg_split.json'
+TRAIN_FRACTION = 0.75
+
+# Per-process state: the world (inherited on fork or rebuilt by the initializer), where to write, and the
+# camera rays of the log being rendered.
+_WORLD: Optional[SyntheticWorld] = None
+_OUT_DIR = ''
+_RENDER_SCALE = DEFAULT_RENDER_SCALE
+_RAYS: Dict[Tuple[bytes, float], CameraRays] = {}
+
+
+def _init_worker(config: WorldConfig, out_dir: str, render_scale: float) -> None:
+    global _WORLD, _OUT_DIR, _RENDER_SCALE
+    if _WORLD is None or _WORLD.config != config:
+        _WORLD = SyntheticWorld(config)
+    _OUT_DIR, _RENDER_SCALE = out_dir, render_scale
+
+
+def _camera_rays(intrinsics: np.ndarray) -> CameraRays:
+    key = (np.asarray(intrinsics, dtype=np.float64).tobytes(), _RENDER_SCALE)
+    if key not in _RAYS:
+        if len(_RAYS) >= 6:   # keep one log's rig (six cameras) in memory
+            _RAYS.clear()
+        _RAYS[key] = CameraRays(intrinsics, IMAGE_WIDTH, IMAGE_HEIGHT, _RENDER_SCALE)
+    return _RAYS[key]
+
+
+def _render_keyframe(task: Tuple[int, int]) -> Tuple[Tuple[int, int], List[int], np.ndarray, np.ndarray]:
+    """Render and write the six images and the lidar sweep of one keyframe; return its lidar statistics."""
+    scene_index, keyframe = task
+    world = _WORLD
+    location = world.locations[scene_index]
+    ground = world.grounds[location]
+    indices, boxes, colours = world.boxes_at(scene_index, keyframe)
+    ego_to_map = world.ego_to_map(scene_index, keyframe)
+    sweep = None
+    for calibration in world.calibrations[scene_index]:
+        sensor_to_map = ego_to_map @ calibration.sensor_to_ego
+        path = os.path.join(_OUT_DIR, world.filename(scene_index, keyframe, calibration.channel))
+        if calibration.is_camera:
+            rays = _camera_rays(calibration.intrinsics)
+            atomic_write_bytes(path, encode_jpeg(render_camera(rays, sensor_to_map, ground, boxes, colours)))
+        else:
+            sweep = cast_sweep(sensor_to_map, ground, boxes)
+            atomic_write_bytes(path, sweep.points.tobytes())
+    return (scene_index, keyframe), indices, sweep.box_points, sweep.box_rays
+
+
+def scene_split(scene_names: List[str]) -> Dict[str, List[str]]:
+    """First ``TRAIN_FRACTION`` of the scenes for training, the rest (at least one if possible) for validation."""
+    num_train = int(round(TRAIN_FRACTION * len(scene_names)))
+    if len(scene_names) > 1:
+        num_train = min(max(num_train, 1), len(scene_names) - 1)
+    return dict(train=scene_names[:num_train], val=scene_names[num_train:])
+
+
+def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
+                             samples_per_scene: int = DEFAULT_SAMPLES_PER_SCENE, seed: int = 0, workers: int = 1,
+                             version: str = 'v1.0-mini', render_scale: float = DEFAULT_RENDER_SCALE) -> dict:
+    """Write a synthetic nuScenes-format dataroot that the unmodified nuscenes-devkit loads.
+
+    Args:
+        out_dir: Dataroot to write (created if missing).
+        num_scenes: Number of scenes (one log each; locations cycle through the four nuScenes maps).
+        samples_per_scene: Keyframes per scene (2 Hz).
+        seed: World seed; outputs are byte-identical for identical arguments.
+        workers: Worker processes rendering keyframes in parallel.
+        version: Table directory name (``NuScenes(version=...)``).
+        render_scale: Fraction of 1600 x 900 at which images are rendered before upsampling.
+
+    Returns:
+        Summary dict: dataroot, version, seed, locations, counts per table, split sizes and split file.
+    """
+    if workers < 1:
+        raise ValueError(f'workers must be at least 1, got {workers}')
+    if not 0.1 <= render_scale <= 1.0:
+        raise ValueError(f'render_scale must be in [0.1, 1], got {render_scale}')
+    if not version or os.sep in version:
+        raise ValueError(f'version must be a plain directory name such as v1.0-mini, got {version!r}')
+    config = WorldConfig(num_scenes=num_scenes, samples_per_scene=samples_per_scene, seed=seed)
+    global _WORLD
+    _WORLD = SyntheticWorld(config)
+    world = _WORLD
+    os.makedirs(out_dir, exist_ok=True)
+    tasks = [(s, k) for s in range(num_scenes) for k in range(samples_per_scene)]
+    lidar_stats: LidarStats = {}
+    if workers == 1:
+        _init_worker(config, out_dir, render_scale)
+        results = map(_render_keyframe, tasks)
+        for key, indices, points, rays in results:
+            lidar_stats[key] = (indices, points, rays)
+    else:
+        method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
+        context = multiprocessing.get_context(method)
+        with context.Pool(workers, initializer=_init_worker, initargs=(config, out_dir, render_scale)) as pool:
+            # Keyframes of a scene go to one worker together, so it builds that log's camera rays once.
+            for key, indices, points, rays in pool.imap_unordered(_render_keyframe, tasks,
+                                                                  chunksize=max(1, samples_per_scene // 2)):
+                lidar_stats[key] = (indices, points, rays)
+
+    for location, layout in world.layouts.items():
+        atomic_write_png(os.path.join(out_dir, map_filename(location)), world.grounds[location].semantic_prior())
+        atomic_write_json(os.path.join(out_dir, 'maps', 'expansion', f'{location}.json'),
+                          map_expansion_json(layout, seed))
+    tables = build_tables(world, lidar_stats)
+    write_tables(os.path.join(out_dir, version), tables)
+    split = scene_split([world.scene_name(s) for s in range(num_scenes)])
+    split_path = os.path.join(out_dir, SPLIT_FILENAME)
+    atomic_write_bytes(split_path, json.dumps(split, indent=2).encode())
+    return dict(dataroot=os.path.abspath(out_dir), version=version, seed=seed, locations=list(world.layouts),
+                counts={name: len(records) for name, records in tables.items()},
+                split={name: len(names) for name, names in split.items()}, split_file=split_path)
