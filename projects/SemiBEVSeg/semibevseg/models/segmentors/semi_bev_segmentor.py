@@ -59,8 +59,8 @@ class SemiBEVSegmentor(BaseModel):
         super().__init__(data_preprocessor=data_preprocessor, init_cfg=init_cfg)
         self.student: BEVSegmentor = MODELS.build(segmentor)
         self.teacher: BEVSegmentor = MODELS.build(segmentor)
-        self.semi_train_cfg = dict(sup_weight=1.0, freeze_teacher=True, **(semi_train_cfg or {}))
-        self.semi_test_cfg = dict(predict_on='teacher', **(semi_test_cfg or {}))
+        self.semi_train_cfg = {**dict(sup_weight=1.0, freeze_teacher=True), **(semi_train_cfg or {})}
+        self.semi_test_cfg = {**dict(predict_on='teacher'), **(semi_test_cfg or {})}
         if self.semi_test_cfg['predict_on'] not in _BRANCHES:
             raise ValueError(f"semi_test_cfg.predict_on must be 'teacher' or 'student', got "
                              f"{self.semi_test_cfg['predict_on']!r}")
