@@ -8,7 +8,7 @@ next to every junction and mid-block. World coordinates are metres in the map fr
 inside ``[0, CANVAS_SIZE]^2`` like a nuScenes map canvas.
 """
 from dataclasses import dataclass, field
-from typing import List, Optional, Tuple
+from typing import List, Tuple
 
 import numpy as np
 import shapely
@@ -21,6 +21,7 @@ LANE_OFFSET = 1.75      # centre of a driving lane from the road centre line
 PARKING_OFFSET = 4.75   # centre of a parking strip from the road centre line
 WALKWAY_WIDTH = 3.0
 CROSSING_LENGTH = 4.0   # extent of a crossing along its road
+COORDINATE_PRECISION = 1e-4
 
 
 @dataclass
@@ -263,13 +264,19 @@ def build_layout(location: str, seed: int) -> WorldLayout:
     roads, anchors = _build_roads(rng)
     carparks, driveways = _build_carparks(rng, anchors)
     road_areas = [road.area(ROAD_HALF_WIDTH) for road in roads]
-    drivable = unary_union(road_areas + carparks + driveways).simplify(0.02)
-    drivable = MultiPolygon(_polygons(drivable))
+    drivable = _on_grid(unary_union(road_areas + carparks + driveways).simplify(0.02))
     kerbside = unary_union([road.area(ROAD_HALF_WIDTH + WALKWAY_WIDTH) for road in roads])
-    walkways = _polygons(kerbside.difference(drivable).simplify(0.02))
-    crossings = _build_crossings(roads, rng)
-    return WorldLayout(location=location, roads=roads, drivable_area=drivable, crossings=crossings,
-                       walkways=walkways, carparks=[carpark.simplify(0.02) for carpark in carparks])
+    walkways = _polygons(_on_grid(kerbside.difference(drivable).simplify(0.02)))
+    crossings = [Crossing(polygon, crossing.across) for crossing in _build_crossings(roads, rng)
+                 for polygon in _polygons(_on_grid(crossing.polygon))[:1]]
+    return WorldLayout(location=location, roads=roads, drivable_area=MultiPolygon(_polygons(drivable)),
+                       crossings=crossings, walkways=walkways,
+                       carparks=[_polygons(_on_grid(carpark.simplify(0.02)))[0] for carpark in carparks])
+
+
+def _on_grid(geometry: shapely.Geometry) -> shapely.Geometry:
+    """Snap to the map JSON's coordinate precision while keeping polygons valid (the JSON stores 1e-4 m)."""
+    return shapely.set_precision(geometry, COORDINATE_PRECISION)
 
 
 def lateral_slots(traffic_side: int) -> dict:
@@ -290,11 +297,3 @@ def lateral_slots(traffic_side: int) -> dict:
         walkway_left_inner=kerb + 0.8, walkway_left_outer=kerb + 2.2,
         walkway_right_inner=-(kerb + 0.8), walkway_right_outer=-(kerb + 2.2))
 
-
-def nearest_polygon(polygons: List[Polygon], point: np.ndarray) -> Optional[Polygon]:
-    """The polygon containing ``point`` (map frame), if any."""
-    query = Point(float(point[0]), float(point[1]))
-    for polygon in polygons:
-        if polygon.contains(query):
-            return polygon
-    return None

@@ -209,9 +209,10 @@ def build_scene(index: int, layout: WorldLayout, num_keyframes: int, rng: np.ran
     builder = _SceneBuilder(layout, road, rng, times, traffic_side)
     reach = ANNOTATION_RANGE_M + 10.0
     first, last = min(ego_arc[0], ego_arc[-1]), max(ego_arc[0], ego_arc[-1])
-    # Vehicles leading and following the ego in its lane, at its speed (fixed gaps).
+    # Vehicles leading (a bus among them) and following (a police car) the ego in its lane at its speed.
     for gap in (rng.uniform(14.0, 24.0), rng.uniform(34.0, 50.0), -rng.uniform(12.0, 20.0)):
-        category = 'vehicle.bus.rigid' if gap > 30 else _choose(rng, _MOVING_CHOICES)[0]
+        category = ('vehicle.bus.rigid' if gap > 30 else 'vehicle.emergency.police' if gap < 0
+                    else _choose(rng, _MOVING_CHOICES)[0])
         size = _size(rng, category)
         arc = ego_arc + direction * gap
         builder._add(category, 'vehicle.moving', size, arc, ego_lane, backwards)
@@ -220,8 +221,7 @@ def build_scene(index: int, layout: WorldLayout, num_keyframes: int, rng: np.ran
     oncoming_lane = slots['forward_lane' if backwards else 'backward_lane']
     oncoming_speed = -direction * rng.uniform(5.0, 9.0)
     span = (first - reach - 60.0, last + reach + 60.0)
-    builder.add_stream(oncoming_lane, oncoming_speed, *span, _MOVING_CHOICES, 'vehicle.moving', (15.0, 50.0),
-                       first=('vehicle.emergency.police',))
+    builder.add_stream(oncoming_lane, oncoming_speed, *span, _MOVING_CHOICES, 'vehicle.moving', (15.0, 50.0))
     # Parked strips: the mandatory classes 10-60 m ahead of the ego's start (seen by the front cameras
     # first, then passed), random packing elsewhere.
     ego_start = ego_arc[0]
