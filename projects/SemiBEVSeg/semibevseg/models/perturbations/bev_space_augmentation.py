@@ -71,9 +71,10 @@ class BEVSpaceAugmentation(nn.Module):
         if abs((grid.z_max - grid.z_min) / resolution - rows) > 1e-6:
             raise ValueError(f'BEVSpaceAugmentation: a {rows} x {cols} map does not tile the grid '
                              f'{grid.to_dict()} with square cells')
-        x, z = grid.with_resolution(resolution).cell_centres_tensor(bev.device, torch.float32)
+        # Sampling locations in float64: float32 metres put centres ~1e-5 cells off.
+        x, z = grid.with_resolution(resolution).cell_centres_tensor(bev.device, torch.float64)
         points = torch.stack([x, z], -1).view(1, rows * cols, 2)
-        source = points @ matrices.to(torch.float32)  # row vectors: p A = (A^T p^T)^T
+        source = points @ matrices.to(torch.float64)  # row vectors: p A = (A^T p^T)^T
         grid_x = 2 * (source[..., 0] - grid.x_min) / (grid.x_max - grid.x_min) - 1
         grid_z = 2 * (source[..., 1] - grid.z_min) / (grid.z_max - grid.z_min) - 1
         sampling = torch.stack([grid_x, grid_z], -1).view(-1, rows, cols, 2)
