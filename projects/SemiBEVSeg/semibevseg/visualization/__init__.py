@@ -1,0 +1,5 @@
+from .bev_drawing import EMPTY_COLOUR, INVALID_COLOUR, bev_to_display, colorize_bev, draw_bev_panel
+from .bev_seg_visualization_hook import BEVSegVisualizationHook
+
+__all__ = ['EMPTY_COLOUR', 'INVALID_COLOUR', 'bev_to_display', 'colorize_bev', 'draw_bev_panel',
+           'BEVSegVisualizationHook']
