@@ -1,0 +1,232 @@
+"""Convert a nuScenes dataroot into per-camera BEV label PNGs and SemiBEVSeg info files.
+
+Resumable: every PNG is written to a temporary file and renamed into place, so a PNG that exists is
+complete and a restarted run skips it; info files are written (atomically) only after all labels.
+A run killed at any point and started again ends with byte-identical output.
+"""
+import glob
+import json
+import multiprocessing
+import os
+import os.path as osp
+import sys
+from typing import Dict, List, Optional, Tuple
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from ...structures import BEV_CLASSES, BEVGrid
+from ..info_files import LABEL_STAMP_NAME, label_stamp, write_json_atomic
+from .bev_label_renderer import LABEL_PROTOCOLS, BEVLabelRenderer, CameraLabelInputs, transform_points
+from .png_writer import encode_uint16_png
+from .map_layers import MapLayerGeometry, map_expansion_path
+from .nuscenes_inputs import (box_bottom_footprints, box_label_channel, camera_channels, check_nuscenes_dataroot,
+                              load_lidar_points, load_scene_split, sensor_to_map)
+
+LABEL_DIR_NAME = 'bev_labels'
+SPLITS = ('train', 'val')
+
+
+def info_file_path(out_dir: str, split: str) -> str:
+    """``<out_dir>/semibevseg_infos_<split>.json``."""
+    return osp.join(out_dir, f'semibevseg_infos_{split}.json')
+
+
+def sample_task(nusc, sample: dict, location: str, label_dir: str) -> dict:
+    """Everything the workers need for one keyframe (plain arrays: no devkit object crosses processes)."""
+    lidar_record = nusc.get('sample_data', sample['data']['LIDAR_TOP']) if 'LIDAR_TOP' in sample['data'] else None
+    if lidar_record is None:
+        raise ValueError(f'sample {sample["token"]} has no LIDAR_TOP sample_data (needed for occlusion)')
+    annotations = [nusc.get('sample_annotation', token) for token in sample['anns']]
+    cameras = []
+    for channel in camera_channels(nusc, sample):
+        record = nusc.get('sample_data', sample['data'][channel])
+        calibration = nusc.get('calibrated_sensor', record['calibrated_sensor_token'])
+        cameras.append(dict(
+            sample_data_token=record['token'], channel=channel, filename=record['filename'],
+            width=int(record['width']), height=int(record['height']),
+            cam_to_map=sensor_to_map(nusc, record), cam2img=np.asarray(calibration['camera_intrinsic'], dtype=float),
+            label_file=osp.join(label_dir, f'{record["token"]}.png')))
+    return dict(
+        sample_token=sample['token'], location=location,
+        lidar_path=osp.join(nusc.dataroot, lidar_record['filename']), lidar_to_map=sensor_to_map(nusc, lidar_record),
+        box_translation=np.array([a['translation'] for a in annotations], dtype=float).reshape(-1, 3),
+        box_size=np.array([a['size'] for a in annotations], dtype=float).reshape(-1, 3),
+        box_rotation=np.array([a['rotation'] for a in annotations], dtype=float).reshape(-1, 4),
+        box_channels=np.array([box_label_channel(a['category_name']) for a in annotations], dtype=np.int64),
+        cameras=cameras)
+
+
+def camera_inputs_of_task(task: dict, lidar_points_map: np.ndarray) -> List[CameraLabelInputs]:
+    """One :class:`CameraLabelInputs` per camera of a sample task (boxes and lidar shared)."""
+    footprints = box_bottom_footprints(task['box_translation'], task['box_size'], task['box_rotation'])
+    return [CameraLabelInputs(location=task['location'], cam_to_map=camera['cam_to_map'], cam2img=camera['cam2img'],
+                              image_width=camera['width'], box_footprints=footprints,
+                              box_channels=task['box_channels'], lidar_points=lidar_points_map)
+            for camera in task['cameras']]
+
+
+def scene_location(nusc, scene: dict) -> str:
+    return nusc.get('log', scene['log_token'])['location']
+
+
+def camera_label_inputs(nusc, sample_data_token: str) -> CameraLabelInputs:
+    """The label inputs of one camera keyframe (pose, K, boxes, lidar), e.g. to re-render it yawed."""
+    record = nusc.get('sample_data', sample_data_token)
+    sample = nusc.get('sample', record['sample_token'])
+    location = scene_location(nusc, nusc.get('scene', sample['scene_token']))
+    task = sample_task(nusc, sample, location, label_dir='')
+    lidar = load_lidar_points(task['lidar_path'])
+    inputs = camera_inputs_of_task(task, transform_points(task['lidar_to_map'], lidar))
+    channels = [camera['sample_data_token'] for camera in task['cameras']]
+    if sample_data_token not in channels:
+        raise ValueError(f'sample_data {sample_data_token} is not a camera keyframe')
+    return inputs[channels.index(sample_data_token)]
+
+
+def write_png_atomic(path: str, label: np.ndarray) -> None:
+    """Write a uint16 PNG via a temporary file and ``os.replace``: the PNG at ``path`` is always complete."""
+    tmp_path = f'{path}.tmp{os.getpid()}'
+    with open(tmp_path, 'wb') as stream:
+        stream.write(encode_uint16_png(label))
+    os.replace(tmp_path, path)
+
+
+_WORKER_RENDERER: Optional[BEVLabelRenderer] = None
+
+
+def _init_worker(renderer: BEVLabelRenderer) -> None:
+    global _WORKER_RENDERER
+    _WORKER_RENDERER = renderer
+    cv2.setNumThreads(1)
+
+
+def convert_sample_task(task: dict, renderer: Optional[BEVLabelRenderer] = None) -> Tuple[int, int]:
+    """Render and write the labels of one keyframe's cameras that are not on disk yet.
+
+    Returns:
+        ``(written, already_present)`` camera counts.
+    """
+    renderer = renderer or _WORKER_RENDERER
+    todo = [index for index, camera in enumerate(task['cameras']) if not osp.isfile(camera['label_file'])]
+    if not todo:
+        return 0, len(task['cameras'])
+    lidar = transform_points(task['lidar_to_map'], load_lidar_points(task['lidar_path']))
+    inputs = camera_inputs_of_task(task, lidar)
+    labels = renderer.render_cameras(inputs[0], [inputs[i].cam_to_map for i in todo],
+                                     [inputs[i].cam2img for i in todo], [inputs[i].image_width for i in todo])
+    for index, label in zip(todo, labels):
+        write_png_atomic(task['cameras'][index]['label_file'], label)
+    return len(todo), len(task['cameras']) - len(todo)
+
+
+def _build_plan(nusc, split_scenes: Dict[str, List[str]], root_path: str,
+                label_dir: str) -> Tuple[List[dict], Dict[str, List[dict]], Dict[str, int]]:
+    """Tasks for every keyframe of the split's scenes, the info items per split, scenes per split."""
+    scene_split = {name: split for split in SPLITS for name in split_scenes[split]}
+    tasks, items, num_scenes = [], {split: [] for split in SPLITS}, {split: 0 for split in SPLITS}
+    for scene in nusc.scene:
+        split = scene_split.get(scene['name'])
+        if split is None:
+            continue
+        num_scenes[split] += 1
+        location = scene_location(nusc, scene)
+        token, keyframe_index = scene['first_sample_token'], 0
+        while token:
+            sample = nusc.get('sample', token)
+            task = sample_task(nusc, sample, location, label_dir)
+            if not osp.isfile(task['lidar_path']):
+                raise FileNotFoundError(f'lidar file not found: {task["lidar_path"]} (sample {sample["token"]})')
+            for camera in task['cameras']:
+                img_file = osp.join(root_path, camera['filename'])
+                if not osp.isfile(img_file):
+                    raise FileNotFoundError(f'image file not found: {img_file} (sample_data '
+                                            f'{camera["sample_data_token"]})')
+                items[split].append(dict(
+                    sample_data_token=camera['sample_data_token'], sample_token=sample['token'],
+                    scene_name=scene['name'], keyframe_index=keyframe_index, camera=camera['channel'],
+                    img_path=camera['filename'], img_width=camera['width'], img_height=camera['height'],
+                    cam2img=camera['cam2img'].tolist(),
+                    label_path=osp.relpath(camera['label_file'], root_path)))
+            tasks.append(task)
+            token, keyframe_index = sample['next'], keyframe_index + 1
+    return tasks, items, num_scenes
+
+
+def _prepare_label_dir(label_dir: str, stamp: dict) -> None:
+    """Create the label folder, refuse one holding labels of another protocol, drop stale temp files."""
+    os.makedirs(label_dir, exist_ok=True)
+    stamp_path = osp.join(label_dir, LABEL_STAMP_NAME)
+    if osp.isfile(stamp_path):
+        with open(stamp_path) as stream:
+            existing = json.load(stream)
+        if existing != stamp:
+            raise ValueError(f'{label_dir} already holds labels made with {existing}, not {stamp}; use another '
+                             f'--out-dir or delete that folder')
+    else:
+        write_json_atomic(stamp_path, stamp)
+    for stale in glob.glob(osp.join(label_dir, '*.tmp*')):
+        os.remove(stale)
+
+
+def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 1, protocol: str = 'exact',
+                     grid: BEVGrid = BEVGrid(), progress: bool = True) -> dict:
+    """Write ``<out_dir>/bev_labels/<token>.png`` for every camera keyframe and the train/val info files.
+
+    Args:
+        root_path: nuScenes dataroot (tables under ``<root_path>/<version>``).
+        version: e.g. ``v1.0-trainval``, ``v1.0-mini``.
+        out_dir: Output folder (usually the dataroot itself).
+        workers: Worker processes (1: in this process).
+        protocol: ``'exact'`` or ``'pon-convex'``.
+        grid: The BEV grid.
+        progress: Show a tqdm bar.
+
+    Returns:
+        Summary with per-split image / keyframe / scene counts, labels written and already present.
+    """
+    from nuscenes import NuScenes
+    if protocol not in LABEL_PROTOCOLS:
+        raise ValueError(f'unknown label protocol {protocol!r}, expected one of {LABEL_PROTOCOLS}')
+    check_nuscenes_dataroot(root_path, version)
+    split_scenes, split_path = load_scene_split(root_path)
+    nusc = NuScenes(version=version, dataroot=root_path, verbose=False)
+    label_dir = osp.join(out_dir, LABEL_DIR_NAME)
+    tasks, items, num_scenes = _build_plan(nusc, split_scenes, root_path, label_dir)
+    locations = sorted({task['location'] for task in tasks})
+    for location in locations:
+        if not osp.isfile(map_expansion_path(root_path, location)):
+            raise FileNotFoundError(f'map expansion file not found: {map_expansion_path(root_path, location)}')
+    renderer = BEVLabelRenderer({location: MapLayerGeometry.from_dataroot(root_path, location, protocol)
+                                 for location in locations}, grid, protocol)
+    _prepare_label_dir(label_dir, label_stamp(protocol, grid.to_dict(), BEV_CLASSES))
+    for stale in glob.glob(osp.join(out_dir, 'semibevseg_infos_*.json.*.tmp')):
+        os.remove(stale)
+
+    written = present = 0
+    total = sum(len(task['cameras']) for task in tasks)
+    with tqdm(total=total, unit='camera', desc='BEV labels', disable=not progress, file=sys.stderr) as bar:
+        if workers <= 1:
+            results = (convert_sample_task(task, renderer) for task in tasks)
+            for done, skipped in results:
+                written, present = written + done, present + skipped
+                bar.update(done + skipped)
+        else:
+            method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
+            chunksize = max(1, min(16, len(tasks) // (workers * 8)))
+            with multiprocessing.get_context(method).Pool(workers, _init_worker, (renderer,)) as pool:
+                for done, skipped in pool.imap_unordered(convert_sample_task, tasks, chunksize):
+                    written, present = written + done, present + skipped
+                    bar.update(done + skipped)
+
+    metainfo = dict(dataset='nuscenes', version=version, classes=list(BEV_CLASSES), bev_grid=grid.to_dict(),
+                    label_protocol=protocol, scene_split=osp.basename(split_path))
+    summary = dict(version=version, label_protocol=protocol, written=written, already_present=present, splits={})
+    for split in SPLITS:
+        path = info_file_path(out_dir, split)
+        write_json_atomic(path, dict(metainfo=dict(metainfo, split=split), data_list=items[split]))
+        summary['splits'][split] = dict(
+            images=len(items[split]), keyframes=len({item['sample_token'] for item in items[split]}),
+            scenes=num_scenes[split], info_file=path)
+    return summary
