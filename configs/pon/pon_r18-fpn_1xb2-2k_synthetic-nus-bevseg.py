@@ -1,0 +1,42 @@
+# PON sized for a 2-core CPU on the synthetic world: the same architecture (GroupNorm ResNet + FPN P3-P7,
+# dense-transformer pyramid, GN top-down decoder, Dice head) with a ResNet-18, a 400 x 300 input, half-width
+# FPN and a quarter-width decoder; random initialisation (no ImageNet weights offline).
+# Data: see configs/_base_/datasets/synthetic-nus-bevseg.py. Train: python tools/train.py <this config>.
+_base_ = [
+    '../_base_/models/pon_r50-fpn.py', '../_base_/datasets/synthetic-nus-bevseg.py',
+    '../_base_/default_runtime.py'
+]
+
+input_size = (400, 300)  # (W, H): fx of a 1600-wide nuScenes-like camera becomes ~316 px
+train_pipeline = [
+    dict(type='LoadBEVImage'),
+    dict(type='LoadBEVLabel', bev_grid={{_base_.bev_grid}}),
+    dict(type='Resize3D', scale=input_size, keep_ratio=False),
+    dict(type='PackBEVSegInputs'),
+]
+test_pipeline = train_pipeline
+
+model = dict(
+    backbone=dict(depth=18, bn_checkpoint=None),
+    neck=dict(in_channels=[128, 256, 512], out_channels=128),
+    # The depth bands follow from the focal length of the input (PON: 630 px at 800 wide).
+    view_transformer=dict(in_channels=128, reference_focal_length=315.0),
+    decoder=dict(channels=32),
+    head=dict(in_channels=64, class_priors='nuscenes'))
+
+train_dataloader = dict(
+    dataset=dict(ann_file='semibevseg_infos_train.json', pipeline=train_pipeline))
+val_dataloader = dict(dataset=dict(pipeline=test_pipeline))
+test_dataloader = val_dataloader
+
+optim_wrapper = dict(type='OptimWrapper', optimizer=dict(type='Adam', lr=1e-3), clip_grad=dict(max_norm=10.0))
+param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=2000, milestones=[1500], gamma=0.5)]
+train_cfg = dict(type='IterBasedTrainLoop', max_iters=2000, val_interval=500)
+val_cfg = dict(type='ValLoop')
+test_cfg = dict(type='TestLoop')
+
+default_hooks = dict(
+    logger=dict(interval=10),
+    checkpoint=dict(by_epoch=False, interval=500, max_keep_ckpts=2, save_last=True, save_best='mIoU',
+                    rule='greater'))
+log_processor = dict(by_epoch=False, window_size=10)
