@@ -1,7 +1,8 @@
 """What the synthetic world is made of: nuScenes categories, box sizes, attributes and the colour palette.
 
 Colours are RGB. Every box category and ground layer has its own colour with a distinct chromaticity
-(shading only scales brightness), so a pixel's colour tells which surface it shows.
+(shading only scales brightness), so a pixel's colour tells which surface it shows; walkway and car-park
+colours stay far from the greys that road paint blends into road asphalt.
 """
 from typing import Dict, Optional, Tuple
 
@@ -104,9 +105,9 @@ GROUND_LAYERS: Tuple[str, ...] = ('background', 'walkway', 'road', 'carpark', 'c
                                   'lane_marking')
 GROUND_COLOURS: Dict[str, Colour] = {
     'background': (92, 112, 64),
-    'walkway': (170, 160, 146),
+    'walkway': (190, 150, 112),
     'road': (62, 62, 68),
-    'carpark': (110, 92, 122),
+    'carpark': (112, 78, 140),
     'crossing_stripe': (232, 232, 226),
     'lane_marking': (226, 222, 205),
 }

@@ -131,11 +131,11 @@ def render_camera(rays: CameraRays, camera_to_map: np.ndarray, ground: GroundRas
         # Entered face's outward normal points against the ray: its sign is that of the local hit coordinate.
         sign = np.sign(local_hit[np.arange(len(face)), face])
         normals = box.axes[:, face].T * sign[:, None]
-        shade = 0.42 + 0.58 * np.clip(normals @ LIGHT_DIRECTION, 0.0, 1.0)
+        shade = 0.5 + 0.5 * np.clip(normals @ LIGHT_DIRECTION, 0.0, 1.0)
         # Darken pixels near an edge of the face (distance to the face border along the other two axes).
         margin = box.half_extents[None, :] - np.abs(local_hit)
         margin[np.arange(len(face)), face] = np.inf
-        shade = np.where(margin.min(axis=1) < EDGE_WIDTH_M, shade * 0.55, shade)
+        shade = np.where(margin.min(axis=1) < EDGE_WIDTH_M, shade * 0.65, shade)
         colour[index] = np.asarray(box_colour, dtype=np.float32) * shade[:, None].astype(np.float32)
 
     image = np.clip(colour + 0.5, 0, 255).astype(np.uint8).reshape(rays.render_height, rays.render_width, 3)
