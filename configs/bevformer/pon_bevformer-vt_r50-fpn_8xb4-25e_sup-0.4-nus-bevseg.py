@@ -1,5 +1,5 @@
-# BEVFormer-style view transformer supervised only on the labeled 0.4 subset (first int(0.4 * 40)
-# keyframes of each train scene): the sup-only baseline of the paper's 3D-to-2D rows.
-_base_ = ['./pon_bevformer-vt_r50-fpn_8xb4-25e_nus-bevseg.py']
+# The BEVFormer-style view transformer supervised only on the labeled 0.4 subset: the sup-only baseline
+# of the paper's 3D-to-2D rows (PON's sup-0.4 config with the view transformer swapped).
+_base_ = ['../pon/pon_r50-fpn_8xb4-25e_sup-0.4-nus-bevseg.py', '../_base_/models/bevformer-vt.py']
 
-train_dataloader = dict(dataset=dict(ann_file='semibevseg_infos_train_labeled-0.4.json'))
+model = dict(view_transformer=dict(_base_.bevformer_view_transformer, _delete_=True))

@@ -1,0 +1,24 @@
+# A BEVFormer-style 3D-to-2D view transformer (single frame, one camera) for the PON-style segmentor,
+# swapped in by a child config with
+#     model = dict(view_transformer=dict(_base_.bevformer_view_transformer, _delete_=True))
+# (semi-supervised configs: model.segmentor.view_transformer). Learned queries on the 0.5 m grid
+# (98 x 100) with a learned row/column encoding; a pillar of 4 camera-frame points per query at
+# y = -1.25 .. 3.25 m (slab centres of PON's [-2, 4] m) projected with the sample's K; deformable
+# spatial cross-attention over FPN P3-P7, deformable BEV self-attention, 3 post-norm encoder layers,
+# a linear projection to the 64-channel BEV feature.
+bevformer_view_transformer = dict(
+    type='BEVFormerViewTransformer',
+    in_channels=256,
+    num_levels=5,
+    embed_dims=128,
+    num_heads=4,
+    num_layers=3,
+    query_resolution=0.5,
+    pillar_heights=(-1.25, 0.25, 1.75, 3.25),
+    self_attn_points=4,
+    cross_attn_points=2,
+    feedforward_channels=256,
+    dropout=0.1,
+    bev_grid=dict(x_min=-25.0, x_max=25.0, z_min=1.0, z_max=50.0, resolution=0.25),
+    feature_resolution=0.5,
+    out_channels=64)
