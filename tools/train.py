@@ -41,7 +41,7 @@ def main() -> None:
     args = parse_args()
     try:
         cfg = load_config(args.config, args.cfg_options)
-    except (FileNotFoundError, KeyError) as error:
+    except (FileNotFoundError, KeyError, ValueError) as error:
         sys.exit(f'error: {error.args[0]}')
     configure_launch(cfg, args.config, args.launcher, args.work_dir)
     if args.amp:

@@ -34,3 +34,22 @@ def test_tools_report_missing_config(tool: str) -> None:
     result = subprocess.run(args, capture_output=True, text=True, cwd=REPO_ROOT)
     assert result.returncode != 0
     assert "config file not found: 'configs/nope.py'" in result.stderr
+
+
+def test_dataloader_and_sampler_batch_sizes_must_agree() -> None:
+    semi_config = os.path.join(REPO_ROOT, 'configs', 'semibevseg',
+                               'semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py')
+    cfg = load_config(semi_config)
+    assert cfg.train_dataloader.batch_size == cfg.train_dataloader.sampler.batch_size
+    with pytest.raises(ValueError, match=r'train_dataloader.batch_size=6 but train_dataloader.sampler.batch_size=8'):
+        load_config(semi_config, {'train_dataloader.batch_size': 6})
+
+
+def test_cfg_option_no_module_accepts_is_named_when_built() -> None:
+    from mmdet3d.registry import MODELS
+    from mmengine.registry import init_default_scope
+    cpu_config = os.path.join(REPO_ROOT, 'configs', 'pon', 'pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py')
+    cfg = load_config(cpu_config, {'model.view_transformer.depth_bins': 7})
+    init_default_scope('mmdet3d')
+    with pytest.raises(TypeError, match='depth_bins'):
+        MODELS.build(cfg.model)

@@ -14,6 +14,8 @@ def load_config(path: str, cfg_options: Optional[Dict] = None) -> Config:
 
     Raises:
         FileNotFoundError: ``path`` does not exist (the message names it).
+        ValueError: A dataloader whose ``batch_size`` and its sampler's ``batch_size`` disagree (see
+            :func:`check_batch_sizes`).
         KeyError: A ``--cfg-options`` key whose top-level entry the config does not have: such a typo
             would otherwise silently add an unused setting. Deeper new keys are passed through; the
             module that receives them rejects unknown arguments by name when it is built.
@@ -27,4 +29,21 @@ def load_config(path: str, cfg_options: Optional[Dict] = None) -> Config:
             raise KeyError(f'--cfg-options key(s) {unknown} name no top-level entry of {path}; '
                            f'known entries: {sorted(cfg.keys())}')
         cfg.merge_from_dict(cfg_options)
+    check_batch_sizes(cfg, path)
     return cfg
+
+
+def check_batch_sizes(cfg: Config, path: str) -> None:
+    """Refuse a dataloader whose batch size differs from its batch-forming sampler's.
+
+    ``mmdet.MultiSourceSampler`` lays out indices so that every ``batch_size`` consecutive ones hold the
+    labeled / unlabeled ratio; a DataLoader cutting batches of another size silently breaks that ratio.
+    """
+    for name in ('train_dataloader', 'val_dataloader', 'test_dataloader'):
+        loader = cfg.get(name)
+        if not isinstance(loader, dict) or not isinstance(loader.get('sampler'), dict):
+            continue
+        loader_batch, sampler_batch = loader.get('batch_size'), loader['sampler'].get('batch_size')
+        if sampler_batch is not None and loader_batch != sampler_batch:
+            raise ValueError(f'{path}: {name}.batch_size={loader_batch} but {name}.sampler.batch_size='
+                             f'{sampler_batch}; they must be equal (set both through one batch_size variable)')
