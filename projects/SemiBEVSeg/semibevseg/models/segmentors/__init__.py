@@ -1,4 +1,7 @@
 from .bev_segmentor import BEVSegmentor
+from .cps_segmentor import CPSSegmentor
+from .pi_model_segmentor import PiModelSegmentor
 from .semi_bev_segmentor import SemiBEVSegmentor
+from .unimatch_segmentor import UniMatchSegmentor
 
-__all__ = ['BEVSegmentor', 'SemiBEVSegmentor']
+__all__ = ['BEVSegmentor', 'CPSSegmentor', 'PiModelSegmentor', 'SemiBEVSegmentor', 'UniMatchSegmentor']

@@ -1,0 +1,37 @@
+"""Perturbed views of an unlabeled batch: build a chain of perturbations, apply it, align BEV maps to it.
+
+Shared by the single-network semi-supervised segmentors (Pi-Model, UniMatch); ``SemiBEVSegmentor`` does
+the same for its student view.
+"""
+from typing import Sequence, Tuple
+
+import torch
+from mmdet3d.registry import MODELS
+from torch import nn
+
+from ..perturbations import BasePerturbation
+
+
+def build_perturbations(configs: Sequence[dict], owner: str) -> nn.ModuleList:
+    """Build ``BasePerturbation`` configs, naming ``owner`` when one is of another kind."""
+    perturbations = nn.ModuleList([MODELS.build(cfg) for cfg in configs])
+    for perturbation in perturbations:
+        if not isinstance(perturbation, BasePerturbation):
+            raise TypeError(f'{owner} perturbations must be BasePerturbation subclasses, got '
+                            f'{type(perturbation).__name__}')
+    return perturbations
+
+
+def perturb(perturbations: nn.ModuleList, imgs: torch.Tensor, cam2img: torch.Tensor,
+            img_shape: Tuple[int, int]) -> Tuple[torch.Tensor, torch.Tensor]:
+    """Apply ``perturbations`` in order to ``B x 3 x H x W`` images and their ``B x 3 x 3`` K (new tensors)."""
+    for perturbation in perturbations:
+        imgs, cam2img = perturbation(imgs, cam2img, img_shape)
+    return imgs, cam2img
+
+
+def align_to_view(perturbations: nn.ModuleList, bev: torch.Tensor) -> torch.Tensor:
+    """Map a ``B x C x Z x X`` map of the unperturbed view into the perturbed view's BEV frame."""
+    for perturbation in perturbations:
+        bev = perturbation.align_to_student(bev)
+    return bev

@@ -1,0 +1,69 @@
+"""Pi-Model for BEV segmentation: one network, flip consistency with gradients through both views."""
+from typing import Dict, List, Optional, Sequence
+
+import torch
+from mmdet3d.registry import MODELS
+from mmdet3d.structures import Det3DDataSample
+
+from .bev_segmentor import BEVSegmentor
+from .perturbation_views import align_to_view, build_perturbations, perturb
+from .semi_bev_segmentor import SemiBEVSegmentor
+
+SampleList = List[Det3DDataSample]
+
+
+@MODELS.register_module()
+class PiModelSegmentor(BEVSegmentor):
+    """A ``BEVSegmentor`` trained with the Pi-Model (Laine & Aila, 2017) on unlabeled images.
+
+    One training step on a batch mixing labeled and unlabeled samples (metainfo ``is_labeled``): the one
+    network sees the labeled images, the unlabeled images ``x`` with their own K, and their perturbed
+    views (by default ``flip(x)`` with the flipped K, a copy) in a single pass, all with gradients.
+    ``loss_seg_consistency = MSE(sigmoid(f(view)), sigmoid(f(x)) in the view's frame)``: unlike Mean
+    Teacher, neither side is detached, so the consistency pulls both predictions towards each other. The
+    supervised loss (``sup_`` + the head's Dice / BCE) is the labeled part's. Being a ``BEVSegmentor``,
+    it predicts, evaluates (``ValLoop``) and loads supervised checkpoints as one.
+
+    Args:
+        backbone, neck, view_transformer, decoder, head, data_preprocessor, test_cfg, init_cfg:
+            As :class:`BEVSegmentor`.
+        consistency_loss: Loss on probabilities (``mmdet.MSELoss``, the paper's weight 5e-3).
+        perturbations: Perturbations that make the second view, applied in order.
+    """
+
+    def __init__(self, backbone: dict, neck: dict, view_transformer: dict, decoder: dict, head: dict,
+                 consistency_loss: dict = dict(type='mmdet.MSELoss', loss_weight=5e-3),
+                 perturbations: Sequence[dict] = (dict(type='HorizontalFlipPerturbation'), ),
+                 data_preprocessor: Optional[dict] = None, test_cfg: Optional[dict] = None,
+                 init_cfg: Optional[dict] = None) -> None:
+        super().__init__(backbone, neck, view_transformer, decoder, head, data_preprocessor=data_preprocessor,
+                         test_cfg=test_cfg, init_cfg=init_cfg)
+        self.consistency_loss = MODELS.build(consistency_loss)
+        self.perturbations = build_perturbations(perturbations, 'PiModelSegmentor')
+
+    def loss(self, inputs: Dict[str, torch.Tensor], data_samples: SampleList) -> Dict[str, torch.Tensor]:
+        """Loss dict of a mixed batch: ``sup_<head loss>`` and ``loss_seg_consistency``."""
+        imgs = inputs['imgs']
+        labeled, unlabeled = SemiBEVSegmentor.split_batch(data_samples)
+        cam2img, img_shape = self.camera_inputs(data_samples, imgs.device)
+        order = labeled + unlabeled
+        batch_imgs, batch_cam2img = [imgs[order]], [cam2img[order]]
+        if unlabeled:
+            view_imgs, view_cam2img = perturb(self.perturbations, imgs[unlabeled], cam2img[unlabeled], img_shape)
+            batch_imgs.append(view_imgs)
+            batch_cam2img.append(view_cam2img)
+        # L + 2U images: labeled, unlabeled in their own view, unlabeled perturbed.
+        logits = self.forward_bev(torch.cat(batch_imgs), torch.cat(batch_cam2img), img_shape)['logits']
+        num_labeled, num_unlabeled = len(labeled), len(unlabeled)
+
+        losses = {}
+        if labeled:
+            labels, valid = self.ground_truth([data_samples[i] for i in labeled])
+            head_losses = self.head.loss(logits[:num_labeled], labels.to(logits.device), valid.to(logits.device))
+            losses.update({f'sup_{name}': value for name, value in head_losses.items()})
+        if unlabeled:
+            plain_probs = logits[num_labeled:num_labeled + num_unlabeled].sigmoid()
+            view_probs = logits[num_labeled + num_unlabeled:].sigmoid()
+            losses['loss_seg_consistency'] = self.consistency_loss(
+                view_probs, align_to_view(self.perturbations, plain_probs))
+        return losses
