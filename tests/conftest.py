@@ -16,3 +16,35 @@ def synthetic_dataroot(tmp_path_factory: pytest.TempPathFactory) -> str:
     root = tmp_path_factory.mktemp('synthetic-nuscenes')
     generate_synthetic_world(str(root), workers=1, version='v1.0-mini', **SYNTHETIC_TEST_WORLD)
     return str(root)
+
+
+# Converted synthetic world (labels, infos, splits): the input of dataset, tool and model tests.
+CONVERTED_LABEL_RATIO = 0.05  # int(0.05 * 40) = 2 of the 3 keyframes of each train scene are labeled
+
+
+def link_dataroot(source: str, target: str) -> str:
+    """A dataroot at ``target`` whose entries link to ``source``'s, so conversions can write into it."""
+    import os
+    os.makedirs(target, exist_ok=True)
+    for name in os.listdir(source):
+        os.symlink(os.path.join(source, name), os.path.join(target, name))
+    return target
+
+
+@pytest.fixture(scope='session')
+def converted_synthetic(synthetic_dataroot: str, tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """The synthetic world converted in place (exact labels) plus labeled/unlabeled splits.
+
+    Returns a dict: ``data_root`` (dataroot holding ``bev_labels/`` and the info files, so info paths are
+    relative to it), ``train_info``, ``val_info``, ``labeled_info``, ``unlabeled_info``, ``label_ratio``,
+    ``summary`` (of ``convert_nuscenes``).
+    """
+    import os.path as osp
+    from projects.SemiBEVSeg.semibevseg.datasets.converters import convert_nuscenes, split_labeled
+    root = link_dataroot(synthetic_dataroot, str(tmp_path_factory.mktemp('converted-synthetic')))
+    summary = convert_nuscenes(root, 'v1.0-mini', root, workers=1, progress=False)
+    splits = split_labeled(osp.join(root, 'semibevseg_infos_train.json'), [CONVERTED_LABEL_RATIO])
+    split = splits['0.05']
+    return dict(data_root=root, train_info=osp.join(root, 'semibevseg_infos_train.json'),
+                val_info=osp.join(root, 'semibevseg_infos_val.json'), labeled_info=split['labeled'],
+                unlabeled_info=split['unlabeled'], label_ratio=CONVERTED_LABEL_RATIO, summary=summary)
