@@ -3,7 +3,10 @@
 The world's polygons are rasterised once per location at 0.1 m (the nuScenes semantic-prior
 resolution). Rendering then needs one lookup per pixel instead of point-in-polygon tests. Painting
 order gives each cell one surface: background < walkway < road < car park < lane markings < zebra stripes.
+Each cell also carries one of 16 texture-noise levels (a fine 0.1 m grain plus coarse 0.8 m blotches,
+tiled with periods of about 50 m), packed with the surface into one uint8 "appearance" index.
 """
+import functools
 from typing import Iterable, List
 
 import cv2
@@ -20,6 +23,9 @@ LAYER_INDEX = {name: index for index, name in enumerate(GROUND_LAYERS)}
 STRIPE_WIDTH = 0.5   # zebra stripes and gaps
 DASH_ON, DASH_PERIOD = 3.0, 9.0
 MARKING_WIDTH_PIXELS = 2
+NOISE_BITS = 4
+NOISE_LEVELS = 1 << NOISE_BITS
+NOISE_AMPLITUDE = 0.07   # relative brightness change of the ground texture
 
 
 def _to_fixed_point(xy: np.ndarray) -> np.ndarray:
@@ -53,8 +59,11 @@ class GroundRaster:
         layout: The location's map geometry.
 
     Attributes:
-        layers: ``H x W`` uint8 indices into :data:`catalog.GROUND_LAYERS`; row ``i`` covers
-            ``y in [i*0.1, (i+1)*0.1)`` (north up in world terms, i.e. *not* image-flipped).
+        appearance: ``H x W`` uint8, ``16 * layer + noise level``, layer indexing
+            :data:`catalog.GROUND_LAYERS`; row ``i`` covers ``y in [i*0.1, (i+1)*0.1)`` (north up in world
+            terms, i.e. *not* image-flipped), column ``j`` covers ``x in [j*0.1, (j+1)*0.1)``.
+        colour_table: ``256 x 3`` float32 RGB of every appearance index.
+        intensities: lidar intensity per layer.
     """
 
     def __init__(self, layout: WorldLayout) -> None:
@@ -64,13 +73,14 @@ class GroundRaster:
         _fill_polygons(layers, layout.walkways, LAYER_INDEX['walkway'])
         _fill_polygons(layers, layout.drivable_area.geoms, LAYER_INDEX['road'])
         _fill_polygons(layers, layout.carparks, LAYER_INDEX['carpark'])
-        self.drivable = layers != LAYER_INDEX['background']
-        self.drivable &= layers != LAYER_INDEX['walkway']
         self._paint_lane_markings(layers, layout)
         self._paint_crossings(layers, layout)
-        self.layers = layers
-        self._padded = np.pad(layers, 1, constant_values=LAYER_INDEX['background'])
-        self.colours = np.array([GROUND_COLOURS[name] for name in GROUND_LAYERS], dtype=np.float32)
+        self.appearance = (layers << NOISE_BITS) | _noise_levels(shape)
+        colours = np.array([GROUND_COLOURS[name] for name in GROUND_LAYERS], dtype=np.float32)
+        levels = (np.arange(NOISE_LEVELS, dtype=np.float32) + 0.5) / NOISE_LEVELS * 2.0 - 1.0
+        table = colours[:, None, :] * (1.0 + NOISE_AMPLITUDE * levels)[None, :, None]
+        self.colour_table = np.zeros((256, 3), dtype=np.float32)
+        self.colour_table[:table.shape[0] * NOISE_LEVELS] = table.reshape(-1, 3)
         self.intensities = np.array([GROUND_INTENSITIES[name] for name in GROUND_LAYERS], dtype=np.float32)
 
     def _paint_lane_markings(self, layers: np.ndarray, layout: WorldLayout) -> None:
@@ -110,6 +120,11 @@ class GroundRaster:
             stripe = np.floor(across / STRIPE_WIDTH + 0.5).astype(np.int64) % 2 == 0
             layers[rows + r0, cols + c0] = np.where(stripe, LAYER_INDEX['crossing_stripe'], LAYER_INDEX['road'])
 
+    @property
+    def background_appearance(self) -> int:
+        """Appearance index used outside the canvas (background, mid noise level)."""
+        return (LAYER_INDEX['background'] << NOISE_BITS) | (NOISE_LEVELS // 2)
+
     def lookup(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Surface index at map-frame points (background outside the canvas).
 
@@ -120,25 +135,34 @@ class GroundRaster:
         Returns:
             ``...`` uint8 layer indices.
         """
-        # The padded raster has a background border, so clipping indices into it handles the outside.
-        col = np.clip(np.floor(x * (1.0 / RASTER_RESOLUTION)) + 1, 0, self._padded.shape[1] - 1).astype(np.int64)
-        row = np.clip(np.floor(y * (1.0 / RASTER_RESOLUTION)) + 1, 0, self._padded.shape[0] - 1).astype(np.int64)
-        return self._padded[row, col]
+        col = np.floor(np.asarray(x) / RASTER_RESOLUTION)
+        row = np.floor(np.asarray(y) / RASTER_RESOLUTION)
+        inside = (col >= 0) & (row >= 0) & (col < self.appearance.shape[1]) & (row < self.appearance.shape[0])
+        result = np.full(np.shape(x), LAYER_INDEX['background'], dtype=np.uint8)
+        result[inside] = self.appearance[row[inside].astype(np.int64), col[inside].astype(np.int64)] >> NOISE_BITS
+        return result
 
     def semantic_prior(self) -> np.ndarray:
         """The nuScenes-style semantic prior image: drivable = 255, image row 0 = north edge (devkit MapMask)."""
-        return np.ascontiguousarray(self.drivable[::-1]).astype(np.uint8) * 255
+        drivable = (self.appearance[::-1] >> NOISE_BITS) >= LAYER_INDEX['road']
+        return drivable.astype(np.uint8) * 255
 
 
-def cell_noise(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Deterministic texture noise in [-1, 1] attached to the ground (fine 0.1 m grain + coarse 0.8 m blotches).
+@functools.lru_cache(maxsize=2)
+def _noise_levels(shape: tuple) -> np.ndarray:
+    """Texture-noise level (0..15) of every cell: tiles of fine and coarse noise, fixed by a constant seed.
 
-    A hash of the cell index rather than a stored noise image: no memory, same value from any viewpoint.
+    Tiles rather than a full-size random image keep building a location's raster fast; the two periods
+    (50.9 m, 48.8 m) differ so the pattern does not visibly repeat. The result is shared (read-only).
     """
-    def hashed(scale: float) -> np.ndarray:
-        ix = np.floor(x / scale).astype(np.int64)
-        iy = np.floor(y / scale).astype(np.int64)
-        h = (ix * 73856093) ^ (iy * 19349663)
-        h = (h ^ (h >> 13)) * 1274126177
-        return ((h >> 7) & 1023).astype(np.float32) / 511.5 - 1.0
-    return 0.6 * hashed(RASTER_RESOLUTION) + 0.4 * hashed(0.8)
+    rng = np.random.default_rng(12345)
+    fine = (rng.random((509, 509)) * 10).astype(np.uint8)                      # 0..9
+    coarse = np.repeat(np.repeat((rng.random((61, 61)) * 6).astype(np.uint8), 8, axis=0), 8, axis=1)  # 0..5
+
+    def tiled(tile: np.ndarray) -> np.ndarray:
+        reps = (-(-shape[0] // tile.shape[0]), -(-shape[1] // tile.shape[1]))
+        return np.tile(tile, reps)[:shape[0], :shape[1]]
+
+    levels = tiled(fine) + tiled(coarse)
+    levels.flags.writeable = False
+    return levels

@@ -1,12 +1,14 @@
 """Camera images rendered from the world geometry with each camera's K and pose.
 
-Per pixel a ray leaves the camera centre; it meets the ground plane (textured by surface type from the
-:class:`GroundRaster`, with mild noise and distance haze) or the sky, and boxes (slab test, shaded by face
-orientation with darkened edges) overwrite it where they are nearer (z-buffer on camera depth, so the
-nearest surface wins). Rays are built with z = 1 in the camera frame, so the ray parameter *is* the
-camera depth. For speed the image is rendered at ``render_scale`` of 1600 x 900 (pixel centres at the
-matching full-resolution positions, continuous convention) and upsampled with bilinear interpolation,
-which keeps the geometry exact at the full resolution.
+Per pixel a ray leaves the camera centre; it meets the ground plane z = 0 (textured by surface type from
+the :class:`GroundRaster`, with mild noise and distance haze) or the sky, and boxes (slab test, shaded by
+face orientation with darkened edges) overwrite it where they are nearer (z-buffer on camera depth, so
+the nearest surface wins). Rays are built with z = 1 in the camera frame, so the ray parameter *is* the
+camera depth. The ground is the image of a plane, so its per-pixel lookup is one homography warp of the
+ground raster (``cv2.warpPerspective``, nearest cell) rather than a ray intersection per pixel.
+For speed the image is rendered at ``render_scale`` of 1600 x 900 (pixel centres at the matching
+full-resolution positions, continuous convention) and upsampled with bilinear interpolation, which keeps
+the geometry exact at the full resolution.
 """
 from typing import Sequence, Tuple
 
@@ -14,12 +16,11 @@ import cv2
 import numpy as np
 
 from .catalog import HAZE, SKY_HORIZON, SKY_ZENITH
-from .ground import GroundRaster, cell_noise
-from .raycast import Box, ray_box, ray_ground
+from .ground import RASTER_RESOLUTION, GroundRaster
+from .raycast import Box, ray_box
 
 JPEG_QUALITY = 92
 HAZE_DISTANCE_M = 320.0
-NOISE_AMPLITUDE = 0.07          # relative brightness change of the ground texture
 LIGHT_DIRECTION = np.array([0.35, 0.55, 0.76])  # towards the sun, map frame
 EDGE_WIDTH_M = 0.04
 MAX_BOX_DEPTH_M = 90.0
@@ -81,6 +82,21 @@ def _box_window(box_cam: Box, rays: CameraRays) -> Tuple[Tuple[int, int], Tuple[
     return (r0, r1), (c0, c1)
 
 
+def _ground_homography(rays: CameraRays, rotation: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """3 x 3 map from rendered pixels (cv2 integer centres) to ground-raster cells (cv2 integer centres).
+
+    A ray ``d`` meets z = 0 at ``c - c_z d / d_z``, i.e. homogeneously ``[c_x d_z - c_z d_x,
+    c_y d_z - c_z d_y, d_z]``; rendered pixel ``(i, j)`` has full-resolution centre ``((j + 0.5) / s_x,
+    (i + 0.5) / s_y)``; raster cell ``j`` is centred at ``x = (j + 0.5) * res``.
+    """
+    scale_x, scale_y = rays.render_width / rays.width, rays.render_height / rays.height
+    pixels = np.array([[1.0 / scale_x, 0.0, 0.5 / scale_x], [0.0, 1.0 / scale_y, 0.5 / scale_y], [0.0, 0.0, 1.0]])
+    to_ground = np.array([[-centre[2], 0.0, centre[0]], [0.0, -centre[2], centre[1]], [0.0, 0.0, 1.0]])
+    to_cells = np.array([[1.0 / RASTER_RESOLUTION, 0.0, -0.5], [0.0, 1.0 / RASTER_RESOLUTION, -0.5],
+                         [0.0, 0.0, 1.0]])
+    return to_cells @ to_ground @ rotation @ np.linalg.inv(rays.intrinsics) @ pixels
+
+
 def render_camera(rays: CameraRays, camera_to_map: np.ndarray, ground: GroundRaster,
                   boxes: Sequence[Box], box_colours: Sequence[Tuple[int, int, int]]) -> np.ndarray:
     """Render one camera image.
@@ -97,20 +113,21 @@ def render_camera(rays: CameraRays, camera_to_map: np.ndarray, ground: GroundRas
     """
     rotation = camera_to_map[:3, :3]
     centre = camera_to_map[:3, 3]
-    directions = rays.directions @ rotation.T.astype(np.float32)            # N x 3, map frame
-    depth = ray_ground(centre, directions)                                   # N, camera depth (inf: sky)
-    # Ground and sky are computed for every pixel and blended by a mask (cheaper than boolean gathers).
-    ground_depth = np.minimum(depth, np.float32(1e5))
-    ground_x = centre[0] + ground_depth * directions[:, 0]
-    ground_y = centre[1] + ground_depth * directions[:, 1]
-    texture = 1.0 + NOISE_AMPLITUDE * cell_noise(ground_x, ground_y)
-    haze = np.exp(ground_depth * (rays.ray_lengths * np.float32(-1.0 / HAZE_DISTANCE_M)))[:, None]
-    colour = ground.colours[ground.lookup(ground_x, ground_y)] * (texture[:, None] * haze)
-    colour += np.asarray(HAZE, dtype=np.float32) * (1.0 - haze)
-    sky_weight = np.sqrt(np.clip(directions[:, 2] / rays.ray_lengths, 0.0, 1.0))[:, None]
-    sky = np.asarray(SKY_HORIZON, dtype=np.float32) * (1.0 - sky_weight) + \
+    down = rays.directions @ rotation[2].astype(np.float32)                  # N, map-frame z of each ray
+    depth = np.full(len(down), np.inf, dtype=np.float32)                     # N, camera depth (inf: sky)
+    on_ground = down < 0
+    depth[on_ground] = -centre[2] / down[on_ground]
+    appearance = cv2.warpPerspective(ground.appearance, _ground_homography(rays, rotation, centre),
+                                     (rays.render_width, rays.render_height),
+                                     flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+                                     borderMode=cv2.BORDER_CONSTANT, borderValue=ground.background_appearance)
+    colour = ground.colour_table[appearance.reshape(-1)]
+    haze = np.exp(np.minimum(depth, np.float32(1e6)) * rays.ray_lengths * np.float32(-1.0 / HAZE_DISTANCE_M))
+    colour *= haze[:, None]
+    colour += np.asarray(HAZE, dtype=np.float32) * (1.0 - haze)[:, None]
+    sky_weight = np.sqrt(np.clip(down[~on_ground] / rays.ray_lengths[~on_ground], 0.0, 1.0))[:, None]
+    colour[~on_ground] = np.asarray(SKY_HORIZON, dtype=np.float32) * (1.0 - sky_weight) + \
         np.asarray(SKY_ZENITH, dtype=np.float32) * sky_weight
-    colour = np.where(np.isfinite(depth)[:, None], colour, sky)
 
     map_to_camera_rotation = rotation.T
     for box, box_colour in zip(boxes, box_colours):
