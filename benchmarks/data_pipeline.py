@@ -1,0 +1,130 @@
+"""Training samples per second of one data-loading worker, with conjoint rotation off and on.
+
+Builds a training dataset of a semi-supervised config (labeled subset by default) on real data and times
+``dataset[i]`` in this process, single-threaded like a DataLoader worker (OpenCV and torch on one
+thread), for each rotation mode:
+
+- ``off``: ConjointRotation with p = 0 (it returns the sample untouched);
+- ``config``: the config's own ConjointRotation (p = 0.5);
+- ``on``: every sample rotated (p = 1), after the resize to the network input;
+- ``full-res-every``: every sample warped at the original 1600 x 900 before the resize, the way
+  Semi-BEVseg's dataset warps (the reference point of the >= 2x target in DESIGN.md section 11).
+
+Prints one JSON document (and writes it with ``--out``).
+
+Examples:
+    python benchmarks/data_pipeline.py --data-root data/synthetic-nuscenes/
+    python benchmarks/data_pipeline.py --subset unlabeled --samples 60 --modes off on
+"""
+import argparse
+import copy
+import json
+import os
+import os.path as osp
+import platform
+import sys
+import time
+from typing import List
+
+sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
+
+import cv2
+import numpy as np
+import torch
+
+DEFAULT_CONFIG = 'configs/semibevseg/semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py'
+MODES = ('off', 'config', 'on', 'full-res-every')
+
+
+def parse_args(argv: List[str] = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--config', default=DEFAULT_CONFIG, help='semi-supervised config (its train datasets)')
+    parser.add_argument('--data-root', default='data/synthetic-nuscenes/', help='dataroot with the info files')
+    parser.add_argument('--subset', default='labeled', choices=['labeled', 'unlabeled'])
+    parser.add_argument('--samples', type=int, default=40, help='timed samples per mode')
+    parser.add_argument('--warmup', type=int, default=3, help='untimed samples first (file cache, allocators)')
+    parser.add_argument('--modes', nargs='+', default=list(MODES), choices=MODES)
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--out', help='also write the JSON here')
+    return parser.parse_args(argv)
+
+
+def rotation_index(pipeline: list, config: str) -> int:
+    indices = [i for i, step in enumerate(pipeline) if step['type'] == 'ConjointRotation']
+    if len(indices) != 1:
+        raise ValueError(f'{config}: expected one ConjointRotation in the training pipeline, found {len(indices)}')
+    return indices[0]
+
+
+def pipeline_for_mode(pipeline: list, mode: str, config: str) -> list:
+    """The training pipeline with its ConjointRotation set up for ``mode``."""
+    pipeline = copy.deepcopy(pipeline)
+    index = rotation_index(pipeline, config)
+    rotation = pipeline[index]
+    if mode == 'off':
+        rotation['prob'] = 0.0
+    elif mode == 'on':
+        rotation['prob'] = 1.0
+    elif mode == 'full-res-every':
+        resize = [i for i, step in enumerate(pipeline) if step['type'] == 'Resize3D']
+        if not resize or resize[0] > index:
+            raise ValueError(f'{config}: expected Resize3D before ConjointRotation')
+        rotation['prob'] = 1.0
+        pipeline.insert(resize[0], pipeline.pop(index))
+    return pipeline
+
+
+def time_samples(dataset, samples: int, warmup: int) -> float:
+    """Samples per second of ``dataset[i]`` over ``samples`` consecutive indices after ``warmup``."""
+    for index in range(warmup):
+        dataset[index % len(dataset)]
+    start = time.perf_counter()
+    for index in range(warmup, warmup + samples):
+        dataset[index % len(dataset)]
+    return samples / (time.perf_counter() - start)
+
+
+def main() -> None:
+    args = parse_args()
+    from mmdet3d.registry import DATASETS
+    from mmengine.registry import DefaultScope
+    import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
+    from projects.SemiBEVSeg.semibevseg.engine import load_config
+
+    # A DataLoader worker runs single-threaded (mmengine sets opencv_num_threads=0 in workers).
+    cv2.setNumThreads(0)
+    torch.set_num_threads(1)
+    cfg = load_config(args.config)
+    DefaultScope.get_instance('data_pipeline_benchmark', scope_name=cfg.get('default_scope', 'mmdet3d'))
+    datasets = cfg.train_dataloader.dataset.get('datasets')
+    if not datasets or len(datasets) != 2:
+        raise ValueError(f'{args.config}: expected a ConcatDataset of [labeled, unlabeled] training datasets')
+    dataset_cfg = copy.deepcopy(datasets[0 if args.subset == 'labeled' else 1])
+    dataset_cfg['data_root'] = args.data_root
+    results = {}
+    for mode in args.modes:
+        np.random.seed(args.seed)
+        mode_cfg = dict(dataset_cfg, pipeline=pipeline_for_mode(dataset_cfg['pipeline'], mode, args.config))
+        dataset = DATASETS.build(mode_cfg)
+        results[mode] = time_samples(dataset, args.samples, args.warmup)
+    report = dict(
+        benchmark='data_pipeline', config=args.config, data_root=args.data_root, subset=args.subset,
+        samples=args.samples, input_size=list(cfg.get('input_size', ())),
+        cpu=platform.processor() or platform.machine(), samples_per_s_per_worker=results)
+    if 'off' in results and 'on' in results:
+        report['on_over_off'] = results['on'] / results['off']
+    if 'full-res-every' in results:
+        for mode in ('config', 'on'):
+            if mode in results:
+                report[f'{mode}_over_full_res_every'] = results[mode] / results['full-res-every']
+    text = json.dumps(report, indent=2)
+    print(text)
+    if args.out:
+        tmp = args.out + '.tmp'
+        with open(tmp, 'w') as stream:
+            stream.write(text + '\n')
+        os.replace(tmp, args.out)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,5 @@
+# Component ablation: L_fc + conjoint rotation, no L_sc.
+# Otherwise the method at 10 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py).
+_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
+
+model = dict(seg_consistency_loss=None)

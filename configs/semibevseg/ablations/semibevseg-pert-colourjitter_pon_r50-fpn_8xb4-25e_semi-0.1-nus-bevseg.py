@@ -1,0 +1,5 @@
+# Perturbation comparison: the student sees a colour-jittered copy (same K, no flip).
+# Otherwise the method at 10 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py).
+_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
+
+model = dict(perturbations=[dict(type='ColourJitterPerturbation')])

@@ -1,0 +1,12 @@
+# Sup-only inside the semi framework: no consistency, no conjoint rotation; the same labeled
+# batches as the method, the teacher an EMA of the supervised student.
+# Otherwise the method at 10 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py).
+_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
+
+model = dict(seg_consistency_loss=None, feature_consistency_loss=None)
+# Element 3 is ConjointRotation; with prob 0 it returns every sample untouched (no warp).
+train_pipeline = _base_.train_pipeline
+train_pipeline[3].prob = 0.0
+labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
+train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))

@@ -1,0 +1,47 @@
+# Semi-BEVseg sized for a 2-core CPU on the synthetic world at 10 % labels: the method of
+# semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py with the CPU model of
+# configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py (ResNet-18, 400 x 300 input, half-width FPN,
+# quarter-width decoder, random init) and that config's schedule (2,000 iterations, Adam 1e-3, x0.5 at 1,500),
+# so the two compare at equal iterations and equal labeled images per iteration. "1xb2": 2 labeled + 2
+# unlabeled images per iteration. This is not 25 epochs over the unlabeled set (576 synthetic unlabeled
+# images would make that 7,200 iterations); it is the CPU-sized comparison.
+# Data: configs/_base_/datasets/synthetic-nus-bevseg.py, then tools/misc/split_labeled.py --ratios 0.1.
+_base_ = ['./semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
+
+data_root = 'data/synthetic-nuscenes/'
+batch_size = 4
+input_size = (400, 300)
+
+train_pipeline = _base_.train_pipeline
+train_pipeline[2].scale = input_size
+test_pipeline = [
+    dict(type='LoadBEVImage'),
+    dict(type='LoadBEVLabel', bev_grid=_base_.bev_grid),
+    dict(type='Resize3D', scale=input_size, keep_ratio=False),
+    dict(type='PackBEVSegInputs'),
+]
+labeled_dataset = dict(_base_.labeled_dataset, data_root=data_root, pipeline=train_pipeline)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, data_root=data_root, pipeline=train_pipeline)
+train_dataloader = dict(
+    batch_size=batch_size,
+    num_workers=2,
+    sampler=dict(batch_size=batch_size),
+    dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
+val_dataloader = dict(batch_size=2, num_workers=2, dataset=dict(data_root=data_root, pipeline=test_pipeline))
+test_dataloader = val_dataloader
+
+model = dict(
+    segmentor=dict(
+        backbone=dict(depth=18, bn_checkpoint=None),
+        neck=dict(in_channels=[128, 256, 512], out_channels=128),
+        view_transformer=dict(in_channels=128, reference_focal_length=315.0),
+        decoder=dict(channels=32),
+        head=dict(in_channels=64, class_priors='nuscenes')))
+
+optim_wrapper = dict(type='OptimWrapper', optimizer=dict(type='Adam', lr=1e-3), clip_grad=dict(max_norm=10.0))
+param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=2000, milestones=[1500], gamma=0.5)]
+train_cfg = dict(max_iters=2000, val_interval=500)
+default_hooks = dict(
+    logger=dict(interval=10),
+    checkpoint=dict(interval=500, max_keep_ckpts=2))
+log_processor = dict(window_size=10)

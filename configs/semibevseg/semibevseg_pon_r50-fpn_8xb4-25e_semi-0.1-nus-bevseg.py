@@ -1,0 +1,73 @@
+# Semi-BEVseg (Zhu et al., ICRA 2024) with PON at 10 % labels on nuScenes: Mean Teacher (EMA decay 0.999),
+# segmentation consistency (lambda1 = 2e-3) and BEV-feature consistency (lambda2 = 2e-4) between the
+# teacher on an unlabeled image and the student on its horizontal flip, and conjoint rotation (p 0.5,
+# |alpha| <= 35 deg) on labeled and unlabeled images. Every batch is half labeled, half unlabeled
+# ("8xb4": 8 GPUs x (4 labeled + 4 unlabeled) images); the teacher is evaluated (the student too).
+# Warm start from a supervised checkpoint: --cfg-options load_from=work_dirs/<sup-only run>/iter_N.pth.
+# alpha_max: ConjointRotation is element 3 of both datasets' pipeline, e.g. for 25 deg
+#     --cfg-options train_dataloader.dataset.datasets.0.pipeline.3.alpha_max=25 \
+#                   train_dataloader.dataset.datasets.1.pipeline.3.alpha_max=25
+_base_ = [
+    '../_base_/models/pon_r50-fpn.py', '../_base_/datasets/nus-bevseg.py',
+    '../_base_/schedules/semi-adam-lr1e-4_25e.py', '../_base_/default_runtime.py'
+]
+
+batch_size = 8  # per GPU: 4 labeled + 4 unlabeled (MultiSourceSampler, source_ratio [1, 1])
+input_size = _base_.input_size
+bev_grid = _base_.bev_grid
+
+# One pipeline for both subsets (LoadBEVLabel passes unlabeled samples through); the rotation is
+# recorded in the sample metainfo as its angle and homography.
+train_pipeline = [
+    dict(type='LoadBEVImage'),
+    dict(type='LoadBEVLabel', bev_grid=bev_grid),
+    dict(type='Resize3D', scale=input_size, keep_ratio=False),
+    dict(type='ConjointRotation', alpha_max=35.0, prob=0.5, border_mode='replicate', bev_grid=bev_grid),
+    dict(type='PackBEVSegInputs',
+         meta_keys=('cam2img', 'img_shape', 'ori_shape', 'img_path', 'sample_data_token', 'scene_name',
+                    'keyframe_index', 'is_labeled', 'camera', 'conjoint_rotation_angle',
+                    'conjoint_rotation_homography')),
+]
+labeled_dataset = dict(
+    type='NuScenesBEVSegDataset',
+    data_root=_base_.data_root,
+    ann_file='semibevseg_infos_train_labeled-0.1.json',
+    with_label=True,
+    bev_grid=bev_grid,
+    pipeline=train_pipeline)
+unlabeled_dataset = dict(
+    type='NuScenesBEVSegDataset',
+    data_root=_base_.data_root,
+    ann_file='semibevseg_infos_train_unlabeled-0.1.json',
+    with_label=False,
+    bev_grid=bev_grid,
+    pipeline=train_pipeline)
+train_dataloader = dict(
+    _delete_=True,
+    batch_size=batch_size,
+    num_workers=_base_.num_workers,
+    persistent_workers=True,
+    sampler=dict(type='mmdet.MultiSourceSampler', batch_size=batch_size, source_ratio=[1, 1]),
+    # The info files' metainfo differ in their subset name only.
+    dataset=dict(type='ConcatDataset', datasets=[labeled_dataset, unlabeled_dataset], ignore_keys=['subset']))
+
+segmentor = _base_.model
+model = dict(
+    _delete_=True,
+    type='SemiBEVSegmentor',
+    segmentor=segmentor,
+    data_preprocessor=_base_.model.data_preprocessor,
+    seg_consistency_loss=dict(type='mmdet.MSELoss', loss_weight=2e-3),
+    feature_consistency_loss=dict(type='mmdet.MSELoss', loss_weight=2e-4),
+    perturbations=[dict(type='HorizontalFlipPerturbation')],
+    bev_augmentation=None,
+    semi_train_cfg=dict(sup_weight=1.0, freeze_teacher=True),
+    semi_test_cfg=dict(predict_on='teacher'))
+
+# EMA over parameters and buffers (the stem has BatchNorm): teacher = 0.999 teacher + 0.001 student.
+custom_hooks = [dict(type='mmdet.MeanTeacherHook', momentum=0.001, interval=1, skip_buffer=False)]
+
+default_hooks = dict(
+    checkpoint=dict(by_epoch=False, interval=_base_.iters_per_epoch, save_last=True,
+                    save_best='teacher/mIoU', rule='greater'))
+log_processor = dict(by_epoch=False)

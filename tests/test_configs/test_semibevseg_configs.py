@@ -1,0 +1,145 @@
+"""The Semi-BEVseg configs: each parses, builds, and differs from the method only where it says it does."""
+import glob
+import os.path as osp
+
+import pytest
+from mmdet3d.registry import MODELS, TRANSFORMS
+from mmengine.registry import init_default_scope
+
+import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
+from projects.SemiBEVSeg.semibevseg.engine import load_config
+
+REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
+CONFIG_DIR = osp.join(REPO_ROOT, 'configs', 'semibevseg')
+MAIN = osp.join(CONFIG_DIR, 'semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py')
+CONFIGS = sorted(glob.glob(osp.join(CONFIG_DIR, '**', '*.py'), recursive=True))
+# Unlabeled images of the PON nuScenes train split per label ratio (698 scenes x int(40 p) keyframes x 6
+# cameras labeled, of 168,048 images).
+NUM_UNLABELED = {'0.025': 163860, '0.05': 159672, '0.1': 151296, '0.2': 134544, '0.4': 101040, '0.5': 84288}
+TINY_SEGMENTOR_DELTA = dict(
+    backbone=dict(depth=18, bn_checkpoint=None),
+    neck=dict(in_channels=[128, 256, 512], out_channels=32),
+    view_transformer=dict(in_channels=32, out_channels=16, num_groups=4),
+    decoder=dict(in_channels=16, channels=16, num_blocks=(1, 1), norm_cfg=dict(type='GN', num_groups=4)),
+    head=dict(in_channels=32))
+
+
+def relative(path: str) -> str:
+    return osp.relpath(path, REPO_ROOT)
+
+
+def test_every_label_ratio_and_the_ablations_are_there() -> None:
+    names = {osp.basename(path) for path in CONFIGS}
+    for ratio in NUM_UNLABELED:
+        assert f'semibevseg_pon_r50-fpn_8xb4-25e_semi-{ratio}-nus-bevseg.py' in names
+    for tag in ('sc', 'fc', 'cr', 'sc-fc', 'sc-cr', 'fc-cr', 'border-zero', 'border-reflect', 'aug-cutout',
+                'aug-randomerasing', 'aug-bevrotate', 'aug-bevflip', 'pert-colourjitter', 'pert-flip-colourjitter'):
+        assert f'semibevseg-{tag}_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py' in names
+
+
+@pytest.mark.parametrize('path', CONFIGS, ids=relative)
+def test_config_builds_its_pipelines_and_semi_model(path: str) -> None:
+    cfg = load_config(path)
+    init_default_scope(cfg.default_scope)
+    loader = cfg.train_dataloader
+    assert loader.sampler.type == 'mmdet.MultiSourceSampler' and loader.sampler.source_ratio == [1, 1]
+    assert loader.batch_size == loader.sampler.batch_size and loader.batch_size % 2 == 0
+    labeled, unlabeled = loader.dataset.datasets
+    assert labeled.with_label and not unlabeled.with_label
+    assert 'labeled-' in labeled.ann_file and 'unlabeled-' in unlabeled.ann_file
+    assert labeled.ann_file.replace('labeled-', 'unlabeled-') == unlabeled.ann_file
+    for dataset in (labeled, unlabeled, cfg.val_dataloader.dataset):
+        for step in dataset.pipeline:
+            TRANSFORMS.build(step)
+    assert cfg.val_cfg.type == 'mmdet.TeacherStudentValLoop'
+    assert cfg.default_hooks.checkpoint.save_best == 'teacher/mIoU'
+    hooks = [hook for hook in cfg.custom_hooks if hook.type == 'mmdet.MeanTeacherHook']
+    assert len(hooks) == 1 and hooks[0].momentum == 0.001
+    # Every semi-supervised switch is exercised at toy width; the real R50 builds in its own test.
+    cfg.merge_from_dict(dict(model=dict(segmentor=TINY_SEGMENTOR_DELTA)))
+    model = MODELS.build(cfg.model)
+    assert type(model).__name__ == 'SemiBEVSegmentor'
+
+
+@pytest.mark.parametrize('ratio', sorted(NUM_UNLABELED))
+def test_schedule_is_25_epochs_over_the_unlabeled_set(ratio: str) -> None:
+    cfg = load_config(osp.join(CONFIG_DIR, f'semibevseg_pon_r50-fpn_8xb4-25e_semi-{ratio}-nus-bevseg.py'))
+    # Paper setup: 8 GPUs, half of each per-GPU batch unlabeled.
+    global_unlabeled_batch = 8 * cfg.train_dataloader.batch_size // 2
+    iters_per_epoch = -(-NUM_UNLABELED[ratio] // global_unlabeled_batch)
+    assert cfg.train_cfg.max_iters == 25 * iters_per_epoch
+    assert cfg.train_cfg.val_interval == iters_per_epoch == cfg.default_hooks.checkpoint.interval
+    (scheduler, ) = cfg.param_scheduler
+    assert scheduler.milestones == [15 * iters_per_epoch] and scheduler.gamma == 0.5
+    assert scheduler.end == cfg.train_cfg.max_iters and not scheduler.by_epoch
+    assert cfg.optim_wrapper.optimizer.type == 'Adam' and cfg.optim_wrapper.optimizer.lr == 1e-4
+    assert f'-{ratio}.json' in cfg.train_dataloader.dataset.datasets[0].ann_file
+
+
+def test_the_method_is_what_the_paper_says() -> None:
+    cfg = load_config(MAIN)
+    model = cfg.model
+    assert model.seg_consistency_loss.loss_weight == 2e-3 and model.feature_consistency_loss.loss_weight == 2e-4
+    assert [p.type for p in model.perturbations] == ['HorizontalFlipPerturbation']
+    assert model.bev_augmentation is None and model.semi_test_cfg.predict_on == 'teacher'
+    for dataset in cfg.train_dataloader.dataset.datasets:
+        rotation = dataset.pipeline[3]
+        assert rotation.type == 'ConjointRotation'
+        assert (rotation.alpha_max, rotation.prob, rotation.border_mode) == (35.0, 0.5, 'replicate')
+        # After the resize: the warp runs at the network input size, on the K of that size.
+        assert dataset.pipeline[2].type == 'Resize3D'
+        assert 'conjoint_rotation_homography' in dataset.pipeline[-1].meta_keys
+
+
+def test_alpha_max_is_one_cfg_option_per_dataset_away() -> None:
+    cfg = load_config(MAIN, {'train_dataloader.dataset.datasets.0.pipeline.3.alpha_max': 25,
+                             'train_dataloader.dataset.datasets.1.pipeline.3.alpha_max': 25})
+    assert [d.pipeline[3].alpha_max for d in cfg.train_dataloader.dataset.datasets] == [25, 25]
+
+
+def ablation(tag: str):
+    return load_config(osp.join(CONFIG_DIR, 'ablations', f'semibevseg-{tag}_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py'))
+
+
+@pytest.mark.parametrize('tag, seg, feature, rotation', [
+    ('sc', True, False, False), ('fc', False, True, False), ('cr', False, False, True),
+    ('sc-fc', True, True, False), ('sc-cr', True, False, True), ('fc-cr', False, True, True),
+    ('suponly', False, False, False)])
+def test_component_ablation_rows_switch_exactly_their_components(tag, seg, feature, rotation) -> None:
+    cfg = ablation(tag)
+    assert (cfg.model.seg_consistency_loss is not None) == seg
+    assert (cfg.model.feature_consistency_loss is not None) == feature
+    for dataset in cfg.train_dataloader.dataset.datasets:
+        assert dataset.pipeline[3].type == 'ConjointRotation'
+        assert dataset.pipeline[3].prob == (0.5 if rotation else 0.0)
+
+
+def test_comparison_rows_replace_only_their_part() -> None:
+    main = load_config(MAIN)
+    for tag, mode in (('border-zero', 'zero'), ('border-reflect', 'reflect')):
+        for dataset in ablation(tag).train_dataloader.dataset.datasets:
+            assert dataset.pipeline[3].border_mode == mode and dataset.pipeline[3].prob == 0.5
+    for tag, inner in (('aug-cutout', 'mmdet.CutOut'), ('aug-randomerasing', 'mmdet.RandomErasing')):
+        for dataset in ablation(tag).train_dataloader.dataset.datasets:
+            assert dataset.pipeline[3].type == 'RandomApply' and dataset.pipeline[3].prob == 0.5
+            assert dataset.pipeline[3].transforms[0].type == inner
+    for tag, key in (('aug-bevrotate', 'rotate_range'), ('aug-bevflip', 'flip_prob')):
+        cfg = ablation(tag)
+        assert cfg.model.bev_augmentation.type == 'BEVSpaceAugmentation' and cfg.model.bev_augmentation[key] > 0
+        assert all(d.pipeline[3].prob == 0.0 for d in cfg.train_dataloader.dataset.datasets)
+    assert [p.type for p in ablation('pert-colourjitter').model.perturbations] == ['ColourJitterPerturbation']
+    assert [p.type for p in ablation('pert-flip-colourjitter').model.perturbations] == [
+        'HorizontalFlipPerturbation', 'ColourJitterPerturbation']
+    for tag in ('aug-cutout', 'pert-colourjitter', 'border-zero'):
+        cfg = ablation(tag)
+        assert cfg.model.segmentor == main.model.segmentor and cfg.train_cfg == main.train_cfg
+
+
+def test_real_r50_segmentor_of_the_method_builds_twice() -> None:
+    cfg = load_config(MAIN)
+    init_default_scope(cfg.default_scope)
+    cfg.model.segmentor.backbone.bn_checkpoint = None  # no ImageNet file in the test environment
+    model = MODELS.build(cfg.model)
+    student = sum(p.numel() for p in model.student.parameters())
+    assert student == sum(p.numel() for p in model.teacher.parameters()) and student > 20e6
+    assert not any(p.requires_grad for p in model.teacher.parameters())
