@@ -105,3 +105,15 @@ def test_item_without_label_path_is_refused_for_a_labeled_dataset(tmp_path) -> N
 def test_missing_info_file_names_the_path(tmp_path) -> None:
     with pytest.raises(FileNotFoundError, match=osp.join(str(tmp_path), 'nope.json')):
         NuScenesBEVSegDataset(ann_file='nope.json', data_root=str(tmp_path))
+
+
+def test_converted_synthetic_world_loads_with_and_without_labels(converted_synthetic: dict) -> None:
+    root = converted_synthetic['data_root']
+    labeled = NuScenesBEVSegDataset(ann_file=converted_synthetic['train_info'], data_root=root, pipeline=PIPELINE)
+    sample = labeled[0]
+    assert tuple(sample['inputs']['img'].shape) == (3, 300, 400)
+    label = sample['data_samples'].gt_bev_seg
+    assert label.label.shape == (14, 196, 200) and label.valid.any() and label.label.any()
+    unlabeled = NuScenesBEVSegDataset(ann_file=converted_synthetic['unlabeled_info'], data_root=root,
+                                      with_label=False, pipeline=PIPELINE)
+    assert 'gt_bev_seg' not in unlabeled[0]['data_samples']
