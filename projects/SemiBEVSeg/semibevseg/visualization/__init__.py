@@ -1,5 +1,8 @@
-from .bev_drawing import EMPTY_COLOUR, INVALID_COLOUR, bev_to_display, colorize_bev, draw_bev_panel
+from .bev_drawing import (EMPTY_COLOUR, INVALID_COLOUR, bev_to_display, colorize_bev, draw_bev_panel,
+                          draw_comparison_panel)
 from .bev_seg_visualization_hook import BEVSegVisualizationHook
 
-__all__ = ['EMPTY_COLOUR', 'INVALID_COLOUR', 'bev_to_display', 'colorize_bev', 'draw_bev_panel',
-           'BEVSegVisualizationHook']
+__all__ = [
+    'EMPTY_COLOUR', 'INVALID_COLOUR', 'bev_to_display', 'colorize_bev', 'draw_bev_panel', 'draw_comparison_panel',
+    'BEVSegVisualizationHook'
+]

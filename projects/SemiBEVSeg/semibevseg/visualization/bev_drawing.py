@@ -4,7 +4,7 @@ Display convention: a BEV map is shown as seen from above with the camera at the
 grid's row 0 (nearest, ``z = z_min``) at the bottom of the picture and column 0 (leftmost, ``x = x_min``)
 on the left. :func:`bev_to_display` is the one place that flips rows for display.
 """
-from typing import Optional, Sequence, Tuple
+from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 import torch
@@ -69,6 +69,13 @@ def _figure_to_rgb(figure: Figure) -> np.ndarray:
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
+def _add_palette_legend(figure: Figure, class_names: Sequence[str], palette: Sequence[Colour]) -> None:
+    legend = [Patch(facecolor=np.asarray(colour) / 255, edgecolor='none', label=name)
+              for name, colour in zip(class_names, palette)]
+    legend.append(Patch(facecolor=np.asarray(INVALID_COLOUR) / 255, label='invalid'))
+    figure.legend(handles=legend, loc='lower center', ncol=8, fontsize=7, frameon=False)
+
+
 def draw_bev_panel(image: Optional[np.ndarray], pred_labels, pred_probs=None, gt_labels=None, gt_valid=None,
                    pred_valid=None, class_names: Sequence[str] = BEV_CLASSES,
                    palette: Sequence[Colour] = BEV_PALETTE, title: Optional[str] = None,
@@ -128,10 +135,43 @@ def draw_bev_panel(image: Optional[np.ndarray], pred_labels, pred_probs=None, gt
                         interpolation='nearest')
             axes.set_title(class_names[channel], fontsize=8)
             axes.set_axis_off()
-    legend = [Patch(facecolor=np.asarray(palette[c]) / 255, edgecolor='none', label=class_names[c])
-              for c in range(num_classes)]
-    legend.append(Patch(facecolor=np.asarray(INVALID_COLOUR) / 255, label='invalid'))
-    figure.legend(handles=legend, loc='lower center', ncol=8, fontsize=7, frameon=False)
+    _add_palette_legend(figure, class_names, palette)
+    if title:
+        figure.suptitle(title, fontsize=10)
+    return _figure_to_rgb(figure)
+
+
+def draw_comparison_panel(image: Optional[np.ndarray], gt_labels, gt_valid, predictions: Dict[str, object],
+                          palette: Sequence[Colour] = BEV_PALETTE, class_names: Sequence[str] = BEV_CLASSES,
+                          title: Optional[str] = None, dpi: int = 80) -> np.ndarray:
+    """Camera image, ground truth and several models' predictions of one sample side by side.
+
+    Args:
+        image: ``H x W x 3`` uint8 RGB camera image, or None.
+        gt_labels: ``C x Z x X`` ground truth.
+        gt_valid: ``Z x X`` validity; invalid cells are black in every map.
+        predictions: model name -> ``C x Z x X`` predicted classes, drawn in this order.
+        palette: One RGB colour per channel.
+        class_names: Channel names for the legend.
+        title: Optional figure title.
+        dpi: Resolution of the rendered figure.
+
+    Returns:
+        ``H' x W' x 3`` uint8 RGB image.
+    """
+    pictures = [('camera', image)] if image is not None else []
+    pictures.append(('ground truth', bev_to_display(colorize_bev(gt_labels, gt_valid, palette))))
+    pictures += [(name, bev_to_display(colorize_bev(labels, gt_valid, palette)))
+                 for name, labels in predictions.items()]
+    figure = Figure(figsize=(3.0 * len(pictures), 3.6), dpi=dpi)
+    grid = figure.add_gridspec(1, len(pictures), left=0.01, right=0.99, bottom=0.2, top=0.82 if title else 0.9,
+                               wspace=0.05)
+    for index, (name, picture) in enumerate(pictures):
+        axes = figure.add_subplot(grid[0, index])
+        axes.imshow(picture, interpolation='nearest')
+        axes.set_title(name, fontsize=10)
+        axes.set_axis_off()
+    _add_palette_legend(figure, class_names, palette)
     if title:
         figure.suptitle(title, fontsize=10)
     return _figure_to_rgb(figure)

@@ -23,7 +23,7 @@ class BEVSegVisualizationHook(Hook):
     to every backend of ``runner.visualizer`` (``LocalVisBackend`` writes
     ``<work_dir>/<timestamp>/vis_data/vis_image/<name>_<step>.png``; ``TensorboardVisBackend`` an image
     summary). Under ``mmdet.TeacherStudentValLoop`` the loop runs twice, once per branch, and the name
-    carries the branch (``val_teacher_0``, ``val_student_0``).
+    carries the branch: ``val_teacher_batch0_0``, ``val_student_batch0_0`` (batch 0, its sample 0).
 
     Args:
         interval: Draw when ``batch_idx % interval == 0``.
@@ -71,7 +71,7 @@ class BEVSegVisualizationHook(Hook):
         prefix = f'{mode}_{branch}' if branch else mode
         for index, sample in enumerate(outputs[:self.max_samples_per_batch]):
             panel = self.sample_panel(sample, self._batch_image(data_batch, index))
-            runner.visualizer.add_image(f'{prefix}_{batch_idx}_{index}', panel, step=step)
+            runner.visualizer.add_image(f'{prefix}_batch{batch_idx}_{index}', panel, step=step)
 
     @staticmethod
     def _branch(model) -> Optional[str]:

@@ -1,0 +1,151 @@
+"""Write a shortened copy of a training config: another data root, fewer iterations, BEV panels on.
+
+The quickstart trains the CPU configs for a few hundred iterations instead of their full schedule; this
+tool writes the resolved config it runs (into the report folder, so the run is reproducible from it):
+
+- every ``data_root`` entry (datasets nested in ``ConcatDataset`` included) -> ``--data-root``;
+- ``train_cfg.max_iters`` / ``val_interval``; each iteration-based scheduler's ``end`` and
+  ``milestones`` scaled by the same factor;
+- checkpoints every validation (and the last one), logging at most every ``val_interval / 2`` iterations,
+  validation metrics logged at their iteration (``log_metric_by_epoch=False``);
+- a ``BEVSegVisualizationHook`` (unless the config has one) drawing every ``--vis-interval`` val batches;
+- optionally the dataloader worker count, and a subset of ``--val-samples`` validation / test images
+  spread evenly over the split (every image costs a forward pass per evaluated model at each validation).
+
+Example:
+    python tools/misc/quickstart_config.py configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py \
+        work_dirs/quickstart/configs/sup-only.py --data-root data/synthetic-nuscenes --max-iters 300 \
+        --val-interval 100 --cfg-options train_dataloader.dataset.ann_file=semibevseg_infos_train_labeled-0.1.json
+"""
+import argparse
+import json
+import os
+import os.path as osp
+import sys
+import tempfile
+from typing import Any
+
+sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
+
+from mmengine.config import Config, ConfigDict, DictAction
+
+
+def replace_data_roots(node: Any, data_root: str) -> int:
+    """Set every ``data_root`` key below ``node`` to ``data_root``; returns how many were set."""
+    count = 0
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if key == 'data_root':
+                node[key] = data_root
+                count += 1
+            else:
+                count += replace_data_roots(value, data_root)
+    elif isinstance(node, (list, tuple)):
+        for value in node:
+            count += replace_data_roots(value, data_root)
+    return count
+
+
+def shorten_schedule(cfg: Config, max_iters: int, val_interval: int) -> None:
+    """New ``max_iters`` / ``val_interval``; LR milestones and ends scale with the iteration count."""
+    train_cfg = cfg.get('train_cfg')
+    if not train_cfg or 'max_iters' not in train_cfg:
+        raise ValueError('quickstart_config.py needs an iteration-based train_cfg (max_iters); this config has '
+                         f'{train_cfg}')
+    old_iters = train_cfg['max_iters']
+    train_cfg.max_iters, train_cfg.val_interval = max_iters, val_interval
+    schedulers = cfg.get('param_scheduler') or []
+    for scheduler in schedulers if isinstance(schedulers, list) else [schedulers]:
+        if scheduler.get('by_epoch', True):
+            raise ValueError(f'quickstart_config.py: scheduler {scheduler} counts epochs; expected by_epoch=False')
+        for key in ('begin', 'end'):
+            if key in scheduler:
+                scheduler[key] = min(max_iters, int(round(scheduler[key] * max_iters / old_iters)))
+        if 'milestones' in scheduler:
+            scheduler.milestones = [max(1, int(round(m * max_iters / old_iters))) for m in scheduler.milestones]
+
+
+def evenly_spaced_subset(dataset_cfg: dict, num_samples: int) -> None:
+    """Restrict a dataset config to ``num_samples`` indices spread over its info file (mmengine ``indices``)."""
+    if 'ann_file' not in dataset_cfg:
+        raise ValueError(f'--val-samples needs a validation dataset with an ann_file, got {dataset_cfg.get("type")}')
+    ann_file = dataset_cfg['ann_file']
+    path = ann_file if osp.isabs(ann_file) else osp.join(dataset_cfg.get('data_root', ''), ann_file)
+    if not osp.isfile(path):
+        raise ValueError(f'info file not found: {path!r} (needed to pick the validation subset)')
+    with open(path) as handle:
+        total = len(json.load(handle)['data_list'])
+    if total == 0:
+        raise ValueError(f'info file {path!r} has no samples')
+    count = min(num_samples, total)
+    dataset_cfg['indices'] = sorted({int(round(i * (total - 1) / max(count - 1, 1))) for i in range(count)})
+
+
+def derive_config(base: str, data_root: str, max_iters: int, val_interval: int, vis_interval: int,
+                  num_workers: int = None, val_samples: int = None, cfg_options: dict = None) -> Config:
+    """The shortened config (see module docstring)."""
+    if max_iters < 1 or not 1 <= val_interval <= max_iters:
+        raise ValueError(f'need max_iters >= 1 and 1 <= val_interval <= max_iters, got {max_iters}, {val_interval}')
+    cfg = Config.fromfile(base)
+    if cfg_options:
+        cfg.merge_from_dict(cfg_options)
+    data_root = data_root.rstrip('/') + '/'
+    for key in ('train_dataloader', 'val_dataloader', 'test_dataloader'):
+        if key in cfg and replace_data_roots(cfg[key], data_root) == 0:
+            raise ValueError(f'{base}: {key} has no data_root to point at {data_root}')
+        if num_workers is not None and key in cfg:
+            cfg[key].num_workers = num_workers
+            cfg[key].persistent_workers = num_workers > 0
+    if val_samples:
+        for key in ('val_dataloader', 'test_dataloader'):
+            evenly_spaced_subset(cfg[key].dataset, val_samples)
+    shorten_schedule(cfg, max_iters, val_interval)
+    hooks = cfg.setdefault('default_hooks', ConfigDict())
+    hooks.setdefault('checkpoint', ConfigDict(type='CheckpointHook')).update(
+        by_epoch=False, interval=val_interval, save_last=True, max_keep_ckpts=1)
+    logger = hooks.setdefault('logger', ConfigDict(type='LoggerHook'))
+    logger.update(interval=max(1, min(logger.get('interval', 50), val_interval // 2)), log_metric_by_epoch=False)
+    cfg.setdefault('log_processor', ConfigDict(type='LogProcessor')).update(by_epoch=False,
+                                                                            window_size=logger.interval)
+    custom_hooks = list(cfg.get('custom_hooks') or [])
+    if not any(hook.get('type') == 'BEVSegVisualizationHook' for hook in custom_hooks):
+        custom_hooks.append(dict(type='BEVSegVisualizationHook', interval=vis_interval))
+    cfg.custom_hooks = custom_hooks
+    return cfg
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description='shortened config for the quickstart')
+    parser.add_argument('base', help='config to derive from')
+    parser.add_argument('out', help='config file to write (.py)')
+    parser.add_argument('--data-root', required=True)
+    parser.add_argument('--max-iters', type=int, required=True)
+    parser.add_argument('--val-interval', type=int, required=True)
+    parser.add_argument('--vis-interval', type=int, default=10, help='draw every N-th validation batch')
+    parser.add_argument('--num-workers', type=int, help='dataloader workers (default: the config\'s)')
+    parser.add_argument('--val-samples', type=int, help='validate / test on this many images (default: all)')
+    parser.add_argument('--cfg-options', nargs='+', action=DictAction, help='further overrides, applied first')
+    args = parser.parse_args(argv)
+    if not osp.isfile(args.base):
+        sys.exit(f'quickstart_config.py: error: config file not found: {args.base!r}')
+    try:
+        cfg = derive_config(args.base, args.data_root, args.max_iters, args.val_interval, args.vis_interval,
+                            args.num_workers, args.val_samples, args.cfg_options)
+    except ValueError as error:
+        sys.exit(f'quickstart_config.py: error: {error}')
+    directory = osp.dirname(osp.abspath(args.out))
+    os.makedirs(directory, exist_ok=True)
+    handle, tmp_path = tempfile.mkstemp(dir=directory, suffix='.py')
+    os.close(handle)
+    try:
+        cfg.dump(tmp_path)
+        os.replace(tmp_path, args.out)
+    finally:
+        if osp.exists(tmp_path):
+            os.remove(tmp_path)
+    print(f'wrote {args.out}: {args.max_iters} iterations, validation every {args.val_interval}, '
+          f'data from {args.data_root}')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,169 @@
+#!/usr/bin/env bash
+# The main job in one command: environment, synthetic nuScenes-format world, BEV labels and 10 % label split,
+# sup-only and Semi-BEVseg training with the CPU configs, evaluation of the final teachers, and a report
+# folder (per-class IoU side by side, training curves, BEV panels, metrics JSON).
+#
+#   bash tools/quickstart.sh                      # default: about 15 min on 2 CPU cores
+#   bash tools/quickstart.sh --tiny --out-dir /tmp/qs --data-root /tmp/qs/world   # a smoke run, ~2 min
+#
+# Every knob is a flag or an environment variable (flags win):
+#   --out-dir DIR            QUICKSTART_OUT_DIR           work_dirs/quickstart  (runs, configs, report/)
+#   --data-root DIR          QUICKSTART_DATA_ROOT         data/synthetic-nuscenes
+#   --scenes N               QUICKSTART_SCENES            8     synthetic scenes (3/4 train, 1/4 val)
+#   --samples-per-scene N    QUICKSTART_SAMPLES_PER_SCENE 20    keyframes per scene (x 6 cameras)
+#   --iters N                QUICKSTART_ITERS             see below; both runs train N iterations
+#   --val-interval N         QUICKSTART_VAL_INTERVAL      validation (teacher + student) every N iterations
+#   --val-samples N          QUICKSTART_VAL_SAMPLES       48    validation images (spread over the val scenes;
+#                                                               0: all of them)
+#   --workers N              QUICKSTART_WORKERS           2     data generation / loading processes
+#   --panels N               QUICKSTART_PANELS            4     comparison panels in the report
+#   --skip-setup             QUICKSTART_SKIP_SETUP=1            use QUICKSTART_PYTHON (default .venv/bin/python)
+#                                                               without running tools/setup_env.sh
+#   --tiny                   a minimal setting: 2 scenes x 6 keyframes, 4 iterations, validation every 2
+#                            on 6 images
+# A repeated run reuses the world (when generated with the same settings), the labels, and any run already
+# trained with an identical config.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+
+OUT_DIR="${QUICKSTART_OUT_DIR:-work_dirs/quickstart}"
+DATA_ROOT="${QUICKSTART_DATA_ROOT:-data/synthetic-nuscenes}"
+SCENES="${QUICKSTART_SCENES:-8}"
+SAMPLES_PER_SCENE="${QUICKSTART_SAMPLES_PER_SCENE:-20}"
+ITERS="${QUICKSTART_ITERS:-150}"
+VAL_INTERVAL="${QUICKSTART_VAL_INTERVAL:-50}"
+WORKERS="${QUICKSTART_WORKERS:-2}"
+VAL_SAMPLES="${QUICKSTART_VAL_SAMPLES:-48}"
+PANELS="${QUICKSTART_PANELS:-4}"
+SKIP_SETUP="${QUICKSTART_SKIP_SETUP:-0}"
+PYTHON="${QUICKSTART_PYTHON:-$ROOT/.venv/bin/python}"
+LABEL_RATIO=0.1
+SUP_CONFIG=configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py
+SEMI_CONFIG=configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py
+
+usage() { sed -n '2,25p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+need_value() { [[ $# -ge 2 && -n "$2" ]] || { echo "quickstart.sh: error: $1 needs a value" >&2; exit 2; }; }
+while [[ $# -gt 0 ]]; do
+    case "$1" in
+        --out-dir) need_value "$@"; OUT_DIR="$2"; shift 2 ;;
+        --data-root) need_value "$@"; DATA_ROOT="$2"; shift 2 ;;
+        --scenes) need_value "$@"; SCENES="$2"; shift 2 ;;
+        --samples-per-scene) need_value "$@"; SAMPLES_PER_SCENE="$2"; shift 2 ;;
+        --iters) need_value "$@"; ITERS="$2"; shift 2 ;;
+        --val-interval) need_value "$@"; VAL_INTERVAL="$2"; shift 2 ;;
+        --workers) need_value "$@"; WORKERS="$2"; shift 2 ;;
+        --val-samples) need_value "$@"; VAL_SAMPLES="$2"; shift 2 ;;
+        --panels) need_value "$@"; PANELS="$2"; shift 2 ;;
+        --skip-setup) SKIP_SETUP=1; shift ;;
+        --tiny) SCENES=2; SAMPLES_PER_SCENE=6; ITERS=4; VAL_INTERVAL=2; VAL_SAMPLES=6; PANELS=2; shift ;;
+        -h|--help) usage; exit 0 ;;
+        *) echo "quickstart.sh: error: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+    esac
+done
+for pair in "scenes:$SCENES" "samples-per-scene:$SAMPLES_PER_SCENE" "iters:$ITERS" "val-interval:$VAL_INTERVAL" \
+            "workers:$WORKERS" "val-samples:$VAL_SAMPLES" "panels:$PANELS"; do
+    value="${pair#*:}"
+    if ! [[ "$value" =~ ^[0-9]+$ ]]; then
+        echo "quickstart.sh: error: --${pair%%:*} must be a whole number, got '$value'" >&2; exit 2
+    fi
+done
+if (( SCENES < 2 )); then echo "quickstart.sh: error: --scenes must be >= 2 (train and val scenes)" >&2; exit 2; fi
+if (( ITERS < 1 || VAL_INTERVAL < 1 || VAL_INTERVAL > ITERS )); then
+    echo "quickstart.sh: error: need --iters >= 1 and 1 <= --val-interval <= --iters" >&2; exit 2
+fi
+
+export PYTHONUNBUFFERED=1
+STAGES=7
+START=$SECONDS
+stage() { printf '\n[quickstart %s/%s | %s] %s\n' "$1" "$STAGES" "$(elapsed)" "$2"; }
+elapsed() { local s=$((SECONDS - START)); printf '%02d:%02d' $((s / 60)) $((s % 60)); }
+# Training / testing output goes to a log file; the console shows the iteration and metric lines.
+progress() { awk '/Iter\((train|val|test)\)|best checkpoint|Error|error:/ { print "    " $0; fflush() }'; }
+run_logged() {
+    local log="$1"; shift
+    if ! "$@" 2>&1 | tee "$log" | progress; then
+        echo "quickstart.sh: error: '$*' failed; last lines of $log:" >&2
+        tail -n 30 "$log" >&2
+        exit 1
+    fi
+}
+
+stage 1 "environment"
+if [[ "$SKIP_SETUP" == 1 ]]; then
+    echo "    skipping tools/setup_env.sh; python: $PYTHON"
+else
+    bash tools/setup_env.sh
+fi
+[[ -x "$PYTHON" ]] || { echo "quickstart.sh: error: python not found at $PYTHON" >&2; exit 1; }
+mkdir -p "$OUT_DIR"
+
+stage 2 "synthetic nuScenes-format world: $SCENES scenes x $SAMPLES_PER_SCENE keyframes x 6 cameras -> $DATA_ROOT"
+world_stamp="$DATA_ROOT/.quickstart-world"
+world_settings="scenes=$SCENES samples_per_scene=$SAMPLES_PER_SCENE seed=0"
+if [[ -f "$world_stamp" && "$(cat "$world_stamp")" == "$world_settings" ]]; then
+    echo "    reusing the world in $DATA_ROOT (same settings)"
+elif [[ -f "$DATA_ROOT/v1.0-mini/scene.json" && ! -f "$world_stamp" ]]; then
+    echo "    reusing the dataroot in $DATA_ROOT, which this script did not generate"
+    echo "    (to regenerate, delete it or pass --data-root)"
+else
+    if [[ -f "$world_stamp" ]]; then
+        echo "    settings changed ($(cat "$world_stamp") -> $world_settings): regenerating"
+        rm -rf "$DATA_ROOT"  # a folder this script generated (it holds the stamp)
+    fi
+    "$PYTHON" tools/create_data.py synthetic --out-dir "$DATA_ROOT" --scenes "$SCENES" \
+        --samples-per-scene "$SAMPLES_PER_SCENE" --workers "$WORKERS" > "$OUT_DIR/create_world.log"
+    echo "$world_settings" > "$world_stamp"
+    echo "    done: $(grep -c . "$OUT_DIR/create_world.log") summary lines in $OUT_DIR/create_world.log"
+fi
+
+stage 3 "BEV labels, info files and the ${LABEL_RATIO} label split"
+"$PYTHON" tools/create_data.py nuscenes --root-path "$DATA_ROOT" --version v1.0-mini --out-dir "$DATA_ROOT" \
+    --workers "$WORKERS" --no-progress | sed 's/^/    /'
+"$PYTHON" tools/misc/split_labeled.py "$DATA_ROOT/semibevseg_infos_train.json" --ratios "$LABEL_RATIO" | sed 's/^/    /'
+
+# One shortened config per run, written next to its outputs (the run can be repeated from it).
+derive() {
+    "$PYTHON" tools/misc/quickstart_config.py "$1" "$2" --data-root "$DATA_ROOT" --max-iters "$ITERS" \
+        --val-interval "$VAL_INTERVAL" --num-workers "$WORKERS" --val-samples "$VAL_SAMPLES" "${@:3}" \
+        | sed 's/^/    /'
+}
+train_run() {  # name, config
+    local name="$1" config="$2" work_dir="$OUT_DIR/$1"
+    if [[ -f "$work_dir/iter_$ITERS.pth" && -f "$work_dir/config.py" ]] && cmp -s "$config" "$work_dir/config.py"; then
+        echo "    $name is already trained with this config: $work_dir/iter_$ITERS.pth"
+        return
+    fi
+    rm -rf "$work_dir"
+    mkdir -p "$work_dir"
+    run_logged "$OUT_DIR/$name.train.log" "$PYTHON" tools/train.py "$config" --work-dir "$work_dir"
+    cp "$config" "$work_dir/config.py"
+}
+mkdir -p "$OUT_DIR/configs"
+SUP_RUN_CONFIG="$OUT_DIR/configs/sup-only.py"
+SEMI_RUN_CONFIG="$OUT_DIR/configs/semibevseg.py"
+derive "$SUP_CONFIG" "$SUP_RUN_CONFIG" \
+    --cfg-options "train_dataloader.dataset.ann_file=semibevseg_infos_train_labeled-$LABEL_RATIO.json"
+derive "$SEMI_CONFIG" "$SEMI_RUN_CONFIG"
+
+stage 4 "training sup-only PON on the labeled ${LABEL_RATIO} subset: $ITERS iterations, validation every $VAL_INTERVAL"
+train_run sup-only "$SUP_RUN_CONFIG"
+
+stage 5 "training Semi-BEVseg (Mean Teacher + consistency + conjoint rotation): $ITERS iterations"
+train_run semibevseg "$SEMI_RUN_CONFIG"
+
+stage 6 "evaluating the final models on the validation split (Semi-BEVseg: its teacher)"
+for name in sup-only semibevseg; do
+    run_logged "$OUT_DIR/$name.test.log" "$PYTHON" tools/test.py "$OUT_DIR/configs/$name.py" \
+        "$OUT_DIR/$name/iter_$ITERS.pth" --work-dir "$OUT_DIR/$name/test" --out "$OUT_DIR/$name/test_metrics.json"
+done
+
+stage 7 "report"
+"$PYTHON" tools/analysis_tools/quickstart_report.py --out-dir "$OUT_DIR/report" --num-panels "$PANELS" \
+    --title "sup-only vs Semi-BEVseg, ${LABEL_RATIO} labels, $ITERS iterations, synthetic world" \
+    --run sup-only "$OUT_DIR/sup-only" "$SUP_RUN_CONFIG" "$OUT_DIR/sup-only/iter_$ITERS.pth" \
+        "$OUT_DIR/sup-only/test_metrics.json" \
+    --run semibevseg "$OUT_DIR/semibevseg" "$SEMI_RUN_CONFIG" "$OUT_DIR/semibevseg/iter_$ITERS.pth" \
+        "$OUT_DIR/semibevseg/test_metrics.json"
+echo
+echo "[quickstart] finished in $(elapsed); report in $OUT_DIR/report"
