@@ -1,6 +1,8 @@
 """Conjoint rotation: the image warp, the label rotation and the camera yaw must be one geometry."""
 import math
+import os.path as osp
 
+import cv2
 import numpy as np
 import pytest
 
@@ -202,3 +204,87 @@ def test_bad_arguments_and_inputs_are_named() -> None:
                           gt_bev_valid=np.ones((98, 100), bool)))
     with pytest.raises(ValueError, match='cam2img of b.jpg'):
         rotated_once(dict(img=img, cam2img=np.diag([0.0, 1.0, 1.0]), img_path='b.jpg'))
+
+
+# ---------------------------------------------------------------------------------------- synthetic world
+@pytest.fixture(scope='module')
+def synthetic_world():
+    from conftest import SYNTHETIC_TEST_WORLD
+    from projects.SemiBEVSeg.semibevseg.datasets.synthetic import SyntheticWorld, WorldConfig
+    return SyntheticWorld(WorldConfig(**SYNTHETIC_TEST_WORLD))
+
+
+def test_conjoint_rotation_matches_the_world_seen_by_a_yawed_camera(converted_synthetic: dict,
+                                                                   synthetic_world) -> None:
+    """Rotate every converted camera keyframe (image and label) and re-render the same world with the
+    camera yawed by the drawn angle: the synthetic renderer for the image, the converter's per-camera
+    label renderer (explicit pose) for the label."""
+    import json
+
+    from nuscenes import NuScenes
+
+    from projects.SemiBEVSeg.semibevseg.datasets.converters import (BEVLabelRenderer, MapLayerGeometry,
+                                                                     camera_label_inputs)
+    from projects.SemiBEVSeg.semibevseg.datasets.synthetic.renderer import CameraRays, render_camera
+    from projects.SemiBEVSeg.semibevseg.datasets.synthetic.sensors import CAMERA_CHANNELS
+    from projects.SemiBEVSeg.semibevseg.structures import decode_bev_label
+
+    root = converted_synthetic['data_root']
+    nusc = NuScenes('v1.0-mini', root, verbose=False)
+    world = synthetic_world
+    keyframes = {world.filename(scene, keyframe, channel): (scene, keyframe, channel)
+                 for scene in range(world.config.num_scenes) for keyframe in range(world.config.samples_per_scene)
+                 for channel in CAMERA_CHANNELS}
+    renderers = {}
+    counts = {'rotated': np.zeros((2, 14)), 'wrong_sign': np.zeros((2, 14))}
+    image_errors = []
+    items = []
+    for info in ('train_info', 'val_info'):
+        with open(converted_synthetic[info]) as stream:
+            items += json.load(stream)['data_list']
+    for index, item in enumerate(items):
+        scene, keyframe, channel = keyframes[item['img_path']]
+        calibration = world.calibrations[scene][CAMERA_CHANNELS.index(channel)]
+        cam_to_map = world.ego_to_map(scene, keyframe) @ calibration.sensor_to_ego
+        K = np.asarray(item['cam2img'])
+        np.testing.assert_allclose(K, calibration.intrinsics)
+        _, boxes, colours = world.boxes_at(scene, keyframe)
+        ground = world.grounds[world.locations[scene]]
+        rays = CameraRays(K, item['img_width'], item['img_height'], 0.5)
+        labels, valid = decode_bev_label(cv2.imread(osp.join(root, item['label_path']), cv2.IMREAD_UNCHANGED))
+        results = rotated_once(dict(img=render_camera(rays, cam_to_map, ground, boxes, colours), cam2img=K,
+                                    gt_bev_seg=labels, gt_bev_valid=valid, is_labeled=True), seed=index)
+        alpha = results['conjoint_rotation_angle']
+        yaw = np.eye(4)
+        yaw[:3, :3] = yaw_rotation(alpha)
+        yawed_pose = cam_to_map @ np.linalg.inv(yaw)  # p_yawed = R p_original
+        # Image: compare where the rotated image has original content (H1^-1 of the pixel is inside).
+        yawed_img = render_camera(rays, yawed_pose, ground, boxes, colours).astype(np.float32)
+        v, u = np.mgrid[0:item['img_height'], 0:item['img_width']] + 0.5
+        source = np.stack([u, v, np.ones_like(u)], -1) @ np.linalg.inv(results['conjoint_rotation_homography']).T
+        source = source[..., :2] / source[..., 2:]
+        seen = ((source[..., 0] > 2) & (source[..., 0] < item['img_width'] - 2) & (source[..., 1] > 2)
+                & (source[..., 1] < item['img_height'] - 2))
+        image_errors.append(np.abs(results['img'].astype(np.float32) - yawed_img).mean(-1)[seen])
+        # Label: the converter's renderer for the same keyframe with the yawed pose.
+        inputs = camera_label_inputs(nusc, item['sample_data_token'])
+        if inputs.location not in renderers:
+            renderers[inputs.location] = BEVLabelRenderer(
+                {inputs.location: MapLayerGeometry.from_dataroot(root, inputs.location)}, GRID)
+        yawed_labels, yawed_valid = decode_bev_label(renderers[inputs.location].render(inputs, cam_to_map=yawed_pose))
+        for name, (rotated, rotated_valid) in (
+                ('rotated', (results['gt_bev_seg'], results['gt_bev_valid'])),
+                ('wrong_sign', rotate_bev_label(labels, valid, -alpha, GRID))):
+            both = (rotated_valid & yawed_valid)[None]
+            counts[name] += [((rotated & yawed_labels) & both).sum((1, 2)), ((rotated | yawed_labels) & both).sum((1, 2))]
+    errors = np.concatenate(image_errors)
+    # Bilinear warping against a fresh render: about one grey level on average.
+    assert errors.mean() < 2.0 and (errors < 10).mean() > 0.97
+    intersection, union = counts['rotated']
+    # Nearest resampling of a label sampled at 0.25 m cell centres misplaces a class boundary by up to half
+    # a cell, which caps the pooled IoU near 0.98 (0.980 measured over this world's 36 camera keyframes,
+    # walkway 0.96, cars 0.93); large areas agree better.
+    assert intersection.sum() / union.sum() >= 0.975
+    assert intersection[0] / union[0] >= 0.99  # drivable area alone
+    wrong_intersection, wrong_union = counts['wrong_sign']
+    assert wrong_intersection.sum() / wrong_union.sum() < 0.6  # the check tells the sign apart
