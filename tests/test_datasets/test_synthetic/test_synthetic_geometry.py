@@ -15,6 +15,7 @@ from nuscenes.utils.data_classes import Box, LidarPointCloud
 from nuscenes.utils.geometry_utils import points_in_box
 from PIL import Image
 from pyquaternion import Quaternion
+from shapely.geometry import Polygon
 from shapely.ops import unary_union
 
 from projects.SemiBEVSeg.semibevseg.datasets.synthetic import (DETECTION_CLASS_COLOURS, GROUND_COLOURS,
@@ -213,3 +214,16 @@ def test_lidar_points_lie_on_the_ground_or_on_boxes(nusc: NuScenes) -> None:
         assert on_box.sum() > 200 and on_ground.sum() > 10000
         # The ground seen from the sensor is 1.84 m below it, as mounted.
         assert np.median(cloud.points[2][on_ground]) == pytest.approx(-1.84, abs=0.05)
+
+
+def test_boxes_never_overlap_each_other_or_the_ego(nusc: NuScenes) -> None:
+    for sample in nusc.sample:
+        footprints = [Polygon(nusc.get_box(token).bottom_corners()[:2].T) for token in sample['anns']]
+        lidar = nusc.get('sample_data', sample['data']['LIDAR_TOP'])
+        ego = nusc.get('ego_pose', lidar['ego_pose_token'])
+        ego_box = Box(ego['translation'], [1.9, 4.7, 1.6], Quaternion(ego['rotation']))
+        footprints.append(Polygon(ego_box.bottom_corners()[:2].T))
+        for i, footprint in enumerate(footprints):
+            assert footprint.is_valid and footprint.area > 0.1
+            for other in footprints[i + 1:]:
+                assert footprint.intersection(other).area < 1e-6

@@ -16,9 +16,8 @@ from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 from shapely.ops import unary_union
 
 CANVAS_SIZE = 500.0
-ROAD_HALF_WIDTH = 6.0   # two 3.5 m driving lanes plus a 2.5 m parking strip on each side
+ROAD_HALF_WIDTH = 6.5   # two 3.5 m driving lanes plus a 3 m parking strip on each side
 LANE_OFFSET = 1.75      # centre of a driving lane from the road centre line
-PARKING_OFFSET = 4.75   # centre of a parking strip from the road centre line
 WALKWAY_WIDTH = 3.0
 CROSSING_LENGTH = 4.0   # extent of a crossing along its road
 COORDINATE_PRECISION = 1e-4
@@ -280,20 +279,17 @@ def _on_grid(geometry: shapely.Geometry) -> shapely.Geometry:
 
 
 def lateral_slots(traffic_side: int) -> dict:
-    """Lateral offsets (left of the arc direction positive) of each kind of lane.
+    """Lateral offsets (left of the arc direction positive) of the lanes and walkway lines.
 
     Args:
         traffic_side: ``+1`` for right-hand traffic (Boston), ``-1`` for left-hand traffic (Singapore).
 
     Returns:
-        dict with ``forward_lane``, ``backward_lane``, ``forward_parking``, ``backward_parking`` and
-        walkway lines ``walkway_left_inner/outer``, ``walkway_right_inner/outer``; "forward" traffic moves
-        with increasing arc length.
+        dict with ``forward_lane``, ``backward_lane`` ("forward" traffic moves with increasing arc length)
+        and walkway lines ``walkway_left_inner/outer``, ``walkway_right_inner/outer``.
     """
     kerb = ROAD_HALF_WIDTH
     return dict(
         forward_lane=-traffic_side * LANE_OFFSET, backward_lane=traffic_side * LANE_OFFSET,
-        forward_parking=-traffic_side * PARKING_OFFSET, backward_parking=traffic_side * PARKING_OFFSET,
         walkway_left_inner=kerb + 0.8, walkway_left_outer=kerb + 2.2,
         walkway_right_inner=-(kerb + 0.8), walkway_right_outer=-(kerb + 2.2))
-

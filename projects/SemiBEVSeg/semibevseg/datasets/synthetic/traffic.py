@@ -20,6 +20,9 @@ from .layout import ROAD_HALF_WIDTH, Road, WorldLayout, lateral_slots
 KEYFRAME_INTERVAL_S = 0.5   # nuScenes keyframes are annotated at 2 Hz
 ANNOTATION_RANGE_M = 70.0   # objects farther than this from the ego are neither annotated nor rendered
 EGO_ROADS = ('avenue_a', 'avenue_b', 'ring', 'diagonal')
+KERB_GAP_M = 0.2             # parked objects stand this far from the kerb
+PARKING_BEND_SPAN_M = 6.0    # no parking where the heading turns more than
+PARKING_MAX_BEND_RAD = 0.12  # this much within +-PARKING_BEND_SPAN_M
 
 # Parked along the strips (category, attribute, weight); cones and barriers come in groups.
 _PARKED_CHOICES = (('vehicle.car', 'vehicle.parked', 0.52), ('vehicle.truck', 'vehicle.parked', 0.1),
@@ -92,7 +95,8 @@ def _choose(rng: np.random.Generator, choices: tuple) -> tuple:
 
 def _size(rng: np.random.Generator, category: str) -> Tuple[float, float, float]:
     w, l, h = BOX_SIZES[category]
-    scale = rng.uniform(0.92, 1.08, size=3)
+    # Widths vary little so the widest vehicles still fit their lane or parking strip side by side.
+    scale = rng.uniform([0.97, 0.92, 0.92], [1.03, 1.08, 1.08])
     return float(w * scale[0]), float(l * scale[1]), float(h * scale[2])
 
 
@@ -106,6 +110,7 @@ class _SceneBuilder:
         self.objects: List[SceneObject] = []
         others = [r.area(ROAD_HALF_WIDTH + 2.0) for r in layout.roads if r.name != road.name]
         self.blocked = unary_union(others + [c.polygon.buffer(1.0) for c in layout.crossings])
+        self.parked: List[Polygon] = []
 
     def _add(self, category: str, attribute: Optional[str], size: Tuple[float, float, float],
              arc: np.ndarray, lateral: float, backwards: bool, yaw_offset: float = 0.0) -> None:
@@ -119,15 +124,22 @@ class _SceneBuilder:
             return np.ones(arc.shape, dtype=bool)
         return (arc > 2.0) & (arc < self.road.length - 2.0)
 
-    def _footprint_free(self, arc: float, lateral: float, length: float, width: float) -> bool:
+    def _footprint(self, arc: float, lateral: float, length: float, width: float) -> Polygon:
         (centre,), (heading,) = self.road.pose(np.array([arc]), lateral)
         along = np.array([np.cos(heading), np.sin(heading)]) * length / 2
         across = np.array([-np.sin(heading), np.cos(heading)]) * width / 2
-        corners = [centre + a * along + b * across for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-        return not Polygon(corners).intersects(self.blocked)
+        return Polygon([centre + a * along + b * across for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
 
-    def add_parked_strip(self, lateral: float, start: float, stop: float, mandatory: Tuple[str, ...]) -> None:
-        """Pack parked objects along a parking strip from arc ``start`` to ``stop``."""
+    def _straight_enough(self, arc: float) -> bool:
+        # On tight bends long moving boxes cut into the parking strip: park only where the road is straight.
+        _, heading = self.road.pose(np.array([arc - PARKING_BEND_SPAN_M, arc + PARKING_BEND_SPAN_M]))
+        return abs(np.angle(np.exp(1j * (heading[1] - heading[0])))) < PARKING_MAX_BEND_RAD
+
+    def add_parked_strip(self, side: int, start: float, stop: float, mandatory: Tuple[str, ...]) -> None:
+        """Pack parked objects against the kerb on ``side`` (+1 left, -1 right) from arc ``start`` to ``stop``.
+
+        Objects are kept off junctions, crossings and bends, and off every footprint parked before.
+        """
         s = start
         queue = list(mandatory)
         while s < stop:
@@ -142,15 +154,21 @@ class _SceneBuilder:
             for _ in range(_GROUP_SIZE.get(category, 1)):
                 size = _size(self.rng, category)
                 # Barriers stand across their heading (nuScenes: width is the long side), so turn them.
-                along_extent = size[0] if category == 'movable_object.barrier' else size[1]
+                is_barrier = category == 'movable_object.barrier'
+                along_extent, across_extent = (size[0], size[1]) if is_barrier else (size[1], size[0])
+                if s + along_extent > stop:   # the rest of the strip belongs to another call
+                    return
                 centre = s + along_extent / 2
-                if self._arc_valid(np.array([centre]))[0] and self._footprint_free(centre, lateral,
-                                                                                     along_extent, 2.6):
-                    yaw_offset = np.pi / 2 if category == 'movable_object.barrier' else 0.0
+                lateral = side * (ROAD_HALF_WIDTH - KERB_GAP_M - across_extent / 2)
+                footprint = self._footprint(centre, lateral, along_extent + 0.2, across_extent + 0.2)
+                if (self._arc_valid(np.array([centre]))[0] and self._straight_enough(centre)
+                        and not footprint.intersects(self.blocked)
+                        and not any(footprint.intersects(other) for other in self.parked)):
+                    self.parked.append(footprint)
                     self._add(category, attribute, size, np.full(len(self.times), centre), lateral,
-                              bool(self.rng.random() < 0.5) if yaw_offset == 0 else False, yaw_offset)
-                elif queue is not None and category in mandatory and category not in queue:
-                    queue.append(category)  # blocked here (junction, crossing): try further along
+                              bool(self.rng.random() < 0.5) and not is_barrier, np.pi / 2 if is_barrier else 0.0)
+                elif category in mandatory and category not in queue:
+                    queue.append(category)  # blocked here: try further along
                 s += along_extent + self.rng.uniform(0.6, 2.5)
 
     def add_stream(self, lateral: float, speed: float, start: float, stop: float, choices: tuple,
@@ -227,10 +245,9 @@ def build_scene(index: int, layout: WorldLayout, num_keyframes: int, rng: np.ran
     ego_start = ego_arc[0]
     mandatory_start = ego_start + 10.0 if not backwards else ego_start - 60.0
     half = (len(_MANDATORY_PARKED) + 1) // 2
-    for side, mandatory in (('forward_parking', _MANDATORY_PARKED[:half]),
-                            ('backward_parking', _MANDATORY_PARKED[half:])):
-        builder.add_parked_strip(slots[side], mandatory_start, last + reach, mandatory)
-        builder.add_parked_strip(slots[side], first - reach, mandatory_start - 1.0, ())
+    for side, mandatory in ((1, _MANDATORY_PARKED[:half]), (-1, _MANDATORY_PARKED[half:])):
+        builder.add_parked_strip(side, mandatory_start, last + reach, mandatory)
+        builder.add_parked_strip(side, first - reach, mandatory_start - 1.0, ())
     # Walkway lines: pedestrians both ways, a slower line with prams and animals, one standing line.
     walkers = (('walkway_left_inner', 1.3, ('human.pedestrian.adult', 'animal')),
                ('walkway_left_outer', -1.1, ('human.pedestrian.adult',)),
