@@ -8,6 +8,7 @@ from mmdet.engine.hooks import MeanTeacherHook
 from mmdet3d.registry import MODELS
 from mmdet3d.structures import Det3DDataSample
 from mmdet3d.utils import register_all_modules
+from mmengine.hooks import Hook
 from mmengine.runner import load_checkpoint
 from mmengine.structures import PixelData
 from torch import nn
@@ -286,3 +287,70 @@ def test_supervised_checkpoint_warm_starts_teacher_and_student(tmp_path) -> None
     load_checkpoint(reloaded, str(tmp_path / 'semi.pth'), strict=True)
     for key, value in model.state_dict().items():
         torch.testing.assert_close(reloaded.state_dict()[key], value)
+
+
+# ------------------------------------------------------------------------------------- real Runner
+SYNTHETIC_CONFIG = 'configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py'
+
+
+class EMARecorder(Hook):
+    """Checks, after MeanTeacherHook, that teacher = 0.999 teacher_before + 0.001 student_after."""
+
+    priority = 'LOWEST'
+
+    def __init__(self) -> None:
+        self.deviations, self.log_keys, self.unlabeled_K = [], [], []
+
+    def before_train_iter(self, runner, batch_idx: int, data_batch: dict = None) -> None:
+        self.before = {key: value.clone() for key, value in runner.model.teacher.state_dict().items()
+                       if value.dtype.is_floating_point}
+        self.unlabeled_K += [sample.metainfo['cam2img'] for sample in data_batch['data_samples']
+                             if not sample.metainfo['is_labeled']]
+
+    def after_train_iter(self, runner, batch_idx: int, data_batch: dict = None, outputs: dict = None) -> None:
+        teacher, student = runner.model.teacher.state_dict(), runner.model.student.state_dict()
+        self.deviations.append(max(
+            (teacher[key] - (0.999 * before + 0.001 * student[key])).abs().max().item()
+            for key, before in self.before.items()))
+        self.log_keys.append(set(outputs))
+
+
+def test_semi_config_trains_with_the_runner_and_evaluates_teacher_and_student(converted_synthetic, tmp_path) -> None:
+    import json
+
+    from mmengine.runner import Runner
+
+    from projects.SemiBEVSeg.semibevseg.engine import load_config
+
+    ratio = '0.05'
+    assert converted_synthetic['label_ratio'] == float(ratio)
+    cfg = load_config(SYNTHETIC_CONFIG)
+    root = converted_synthetic['data_root']
+    labeled, unlabeled = cfg.train_dataloader.dataset.datasets
+    for dataset, subset in ((labeled, 'labeled'), (unlabeled, 'unlabeled')):
+        dataset.data_root = root
+        dataset.ann_file = f'semibevseg_infos_train_{subset}-{ratio}.json'
+    cfg.val_dataloader.dataset.data_root = root
+    cfg.val_dataloader.dataset.indices = 4
+    cfg.test_dataloader = cfg.val_dataloader
+    for loader in (cfg.train_dataloader, cfg.val_dataloader):
+        loader.num_workers, loader.persistent_workers = 0, False
+    cfg.train_cfg.max_iters = cfg.train_cfg.val_interval = cfg.default_hooks.checkpoint.interval = 3
+    cfg.default_hooks.logger.interval = 1
+    cfg.visualizer.vis_backends = [dict(type='LocalVisBackend')]
+    cfg.work_dir = str(tmp_path)
+    runner = Runner.from_cfg(cfg)
+    recorder = EMARecorder()
+    runner.register_hook(recorder)
+    runner.train()
+
+    assert len(recorder.deviations) == 3 and max(recorder.deviations) < 1e-6
+    for keys in recorder.log_keys:
+        assert {'sup_loss_dice', 'loss_seg_consistency', 'loss_feature_consistency'} <= keys
+    assert len(recorder.unlabeled_K) == 3 * cfg.train_dataloader.batch_size // 2  # half of every batch
+    with open(next((tmp_path / runner.timestamp / 'vis_data').glob('*.json'))) as stream:
+        records = [json.loads(line) for line in stream]
+    validation = next(record for record in records if 'teacher/mIoU' in record)
+    assert 'student/mIoU' in validation and 'teacher/IoU_drivable_area' in validation
+    assert (tmp_path / 'iter_3.pth').is_file()
+    assert list(tmp_path.glob('best_teacher_mIoU_iter_3.pth'))
