@@ -5,7 +5,7 @@ from typing import Dict
 
 import pytest
 
-from projects.SemiBEVSeg.semibevseg.datasets.synthetic import generate_synthetic_world
+from projects.SemiBEVSeg.semibevseg.datasets.synthetic import generate_synthetic_world, writer
 
 
 def _files(root: Path) -> Dict[str, bytes]:
@@ -45,3 +45,22 @@ def test_bad_arguments_are_refused_before_anything_is_written(tmp_path: Path, ar
     with pytest.raises(ValueError, match=message):
         generate_synthetic_world(str(tmp_path / 'world'), **{**defaults, **arguments})
     assert not os.path.exists(tmp_path / 'world')
+
+
+def test_an_interrupted_write_leaves_no_partial_file_and_is_cleaned_up(tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    target = tmp_path / 'samples' / 'CAM_FRONT' / 'image.jpg'
+
+    def killed(source: str, destination: str) -> None:
+        raise KeyboardInterrupt('killed before the rename')
+
+    monkeypatch.setattr(writer.os, 'replace', killed)
+    with pytest.raises(KeyboardInterrupt):
+        writer.atomic_write_bytes(str(target), b'jpeg bytes')
+    monkeypatch.undo()
+    assert not target.exists()
+    leftovers = list(target.parent.iterdir())
+    assert len(leftovers) == 1 and '.tmp-' in leftovers[0].name
+    # The next run starts by removing what the interrupted one left behind.
+    assert writer.remove_temporaries(str(tmp_path)) == 1
+    assert list(target.parent.iterdir()) == []

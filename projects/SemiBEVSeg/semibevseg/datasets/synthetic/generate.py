@@ -3,11 +3,13 @@
 Order of writing: sensor files (by parallel workers, one keyframe per task), then maps, then the tables
 and the split. Every file is written atomically and the tables only after everything they point to, so
 an interrupted run never leaves a dataroot the devkit would load with missing or half-written files.
-Outputs depend only on the arguments (not on ``workers``): files are byte-identical across runs.
+Temporaries a killed run left behind are removed when the next run starts. Outputs depend only on the
+arguments (not on ``workers``): files are byte-identical across runs.
 """
 import json
 import multiprocessing
 import os
+import shutil
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -17,7 +19,8 @@ from .lidar import cast_sweep
 from .sensors import IMAGE_HEIGHT, IMAGE_WIDTH
 from .tables import LidarStats, build_tables, map_filename
 from .world import SyntheticWorld, WorldConfig
-from .writer import atomic_write_bytes, atomic_write_json, atomic_write_png, map_expansion_json, write_tables
+from .writer import (atomic_write_bytes, atomic_write_json, atomic_write_png, map_expansion_json,
+                     remove_temporaries, write_tables)
 
 DEFAULT_SCENES = 8
 DEFAULT_SAMPLES_PER_SCENE = 20
@@ -106,6 +109,12 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
     _WORLD = SyntheticWorld(config)
     world = _WORLD
     os.makedirs(out_dir, exist_ok=True)
+    remove_temporaries(out_dir)
+    # Old tables would point at files this run rewrites: drop them, so until this run's tables are
+    # written the dataroot is refused by the devkit instead of loading mismatched data.
+    table_root = os.path.join(out_dir, version)
+    if os.path.isdir(table_root):
+        shutil.rmtree(table_root)
     tasks = [(s, k) for s in range(num_scenes) for k in range(samples_per_scene)]
     lidar_stats: LidarStats = {}
     if workers == 1:
@@ -127,7 +136,7 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
         atomic_write_json(os.path.join(out_dir, 'maps', 'expansion', f'{location}.json'),
                           map_expansion_json(layout, seed))
     tables = build_tables(world, lidar_stats)
-    write_tables(os.path.join(out_dir, version), tables)
+    write_tables(table_root, tables)
     split = scene_split([world.scene_name(s) for s in range(num_scenes)])
     split_path = os.path.join(out_dir, SPLIT_FILENAME)
     atomic_write_bytes(split_path, json.dumps(split, indent=2).encode())

@@ -2,6 +2,7 @@
 import hashlib
 import json
 import os
+import re
 import shutil
 from typing import Dict, List, Sequence
 
@@ -46,6 +47,25 @@ def atomic_write_png(path: str, image: np.ndarray) -> None:
     if not ok:
         raise RuntimeError(f'cv2.imencode failed to encode {path}')
     atomic_write_bytes(path, buffer.tobytes())
+
+
+_TEMPORARY_NAME = re.compile(r'\.(tmp|old)-\d+$')
+
+
+def remove_temporaries(root: str) -> int:
+    """Delete the temporary files and directories an interrupted run left under ``root``; return how many."""
+    removed = 0
+    for directory, subdirectories, files in os.walk(root):
+        for name in list(subdirectories):
+            if _TEMPORARY_NAME.search(name):
+                shutil.rmtree(os.path.join(directory, name))
+                subdirectories.remove(name)
+                removed += 1
+        for name in files:
+            if _TEMPORARY_NAME.search(name):
+                os.remove(os.path.join(directory, name))
+                removed += 1
+    return removed
 
 
 def replace_directory(staging: str, target: str) -> None:
