@@ -31,7 +31,9 @@ class CameraLabelInputs:
         box_footprints: ``B x 4 x 2`` map-frame ``(x, y)`` of each box's bottom corners.
         box_channels: ``B`` label channel of each box: its class index in ``BEV_CLASSES`` (4..13), or
             ``INVALID_BIT`` for boxes of categories outside the 10 detection classes.
-        lidar_points: ``N x 3`` map-frame points of the keyframe's single LIDAR_TOP sweep.
+        lidar_points: ``N x 3`` points of the keyframe's single LIDAR_TOP sweep, in the map frame or,
+            when ``lidar_to_map`` is given, in the lidar frame (saves transforming them per keyframe).
+        lidar_to_map: Optional 4 x 4 lidar -> map transform of ``lidar_points``.
     """
 
     location: str
@@ -41,6 +43,7 @@ class CameraLabelInputs:
     box_footprints: np.ndarray
     box_channels: np.ndarray
     lidar_points: np.ndarray
+    lidar_to_map: Optional[np.ndarray] = None
 
 
 def bev_plane_affine(cam_to_map: np.ndarray) -> np.ndarray:
@@ -104,13 +107,16 @@ class OcclusionRays:
             ``n x Z x X`` bool, True where occluded.
         """
         point_x, point_z = np.atleast_2d(point_x), np.atleast_2d(point_z)
-        camera = np.broadcast_to(np.arange(len(point_z))[:, None], point_z.shape)
-        ahead = point_z > 0
-        depth = point_z[ahead]
-        ray = np.round(point_x[ahead] / depth / self.ray_width - self.ray_offset)
+        camera, column = np.nonzero(point_z > 0)
+        depth = point_z[camera, column]
+        # Same operations as PON's x / z / ray_width - ray_offset, in place.
+        ray = point_x[camera, column] / depth
+        ray /= self.ray_width
+        ray -= self.ray_offset
+        np.rint(ray, out=ray)
         keep = (ray >= self.first_ray) & (ray < self.num_rays)
         max_depth = np.zeros(len(point_z) * self.num_rays)
-        np.maximum.at(max_depth, camera[ahead][keep] * self.num_rays + ray[keep].astype(np.int64), depth[keep])
+        np.maximum.at(max_depth, camera[keep] * self.num_rays + ray[keep].astype(np.int64), depth[keep])
         return max_depth.reshape(len(point_z), self.num_rays)[:, self.cell_rays] < self.z
 
 
@@ -188,10 +194,15 @@ class BEVLabelRenderer:
             raise KeyError(f'no map geometry loaded for location {inputs.location!r}')
         geometry = self.map_geometries[inputs.location]
         # Only the camera-frame x and z of lidar points matter (rays live in the BEV plane).
-        map_to_cam = np.linalg.inv(cam_to_map)[:, [0, 2]]  # n x 2 x 4: rows giving camera x and z
         points = np.asarray(inputs.lidar_points, dtype=np.float64).reshape(-1, 3)
-        point_xz = (map_to_cam[:, :, :3].reshape(-1, 3) @ points.T).reshape(num_cameras, 2, -1)
-        point_xz += map_to_cam[:, :, 3:]
+        lidar_to_cam = np.linalg.inv(cam_to_map)
+        if inputs.lidar_to_map is not None and self.protocol == 'exact':
+            lidar_to_cam = lidar_to_cam @ np.asarray(inputs.lidar_to_map, dtype=np.float64)
+        elif inputs.lidar_to_map is not None:
+            points = transform_points(inputs.lidar_to_map, points)  # via the map frame, as PON did
+        lidar_to_cam = lidar_to_cam[:, [0, 2]]  # n x 2 x 4: the rows giving camera x and z
+        point_xz = (lidar_to_cam[:, :, :3].reshape(-1, 3) @ points.T).reshape(num_cameras, 2, -1)
+        point_xz += lidar_to_cam[:, :, 3:]
         unseen = ~field_of_view_mask(cam2img, image_width, self._x_over_z, right_open=self.protocol != 'exact')
         unseen |= self._occlusion.mask(point_xz[:, 0], point_xz[:, 1])
         if self.protocol == 'exact':

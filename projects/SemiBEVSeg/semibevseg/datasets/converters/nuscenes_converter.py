@@ -10,6 +10,7 @@ import multiprocessing
 import os
 import os.path as osp
 import sys
+import time
 from typing import Dict, List, Optional, Tuple
 
 import cv2
@@ -18,7 +19,7 @@ from tqdm import tqdm
 
 from ...structures import BEV_CLASSES, BEVGrid
 from ..info_files import LABEL_STAMP_NAME, label_stamp, write_json_atomic
-from .bev_label_renderer import LABEL_PROTOCOLS, BEVLabelRenderer, CameraLabelInputs, transform_points
+from .bev_label_renderer import LABEL_PROTOCOLS, BEVLabelRenderer, CameraLabelInputs
 from .png_writer import encode_uint16_png
 from .map_layers import MapLayerGeometry, map_expansion_path
 from .nuscenes_inputs import (box_bottom_footprints, box_label_channel, camera_channels, check_nuscenes_dataroot,
@@ -58,12 +59,13 @@ def sample_task(nusc, sample: dict, location: str, label_dir: str) -> dict:
         cameras=cameras)
 
 
-def camera_inputs_of_task(task: dict, lidar_points_map: np.ndarray) -> List[CameraLabelInputs]:
-    """One :class:`CameraLabelInputs` per camera of a sample task (boxes and lidar shared)."""
+def camera_inputs_of_task(task: dict, lidar_points: np.ndarray) -> List[CameraLabelInputs]:
+    """One :class:`CameraLabelInputs` per camera of a sample task (boxes and lidar-frame points shared)."""
     footprints = box_bottom_footprints(task['box_translation'], task['box_size'], task['box_rotation'])
     return [CameraLabelInputs(location=task['location'], cam_to_map=camera['cam_to_map'], cam2img=camera['cam2img'],
                               image_width=camera['width'], box_footprints=footprints,
-                              box_channels=task['box_channels'], lidar_points=lidar_points_map)
+                              box_channels=task['box_channels'], lidar_points=lidar_points,
+                              lidar_to_map=task['lidar_to_map'])
             for camera in task['cameras']]
 
 
@@ -77,8 +79,7 @@ def camera_label_inputs(nusc, sample_data_token: str) -> CameraLabelInputs:
     sample = nusc.get('sample', record['sample_token'])
     location = scene_location(nusc, nusc.get('scene', sample['scene_token']))
     task = sample_task(nusc, sample, location, label_dir='')
-    lidar = load_lidar_points(task['lidar_path'])
-    inputs = camera_inputs_of_task(task, transform_points(task['lidar_to_map'], lidar))
+    inputs = camera_inputs_of_task(task, load_lidar_points(task['lidar_path']))
     channels = [camera['sample_data_token'] for camera in task['cameras']]
     if sample_data_token not in channels:
         raise ValueError(f'sample_data {sample_data_token} is not a camera keyframe')
@@ -112,8 +113,7 @@ def convert_sample_task(task: dict, renderer: Optional[BEVLabelRenderer] = None)
     todo = [index for index, camera in enumerate(task['cameras']) if not osp.isfile(camera['label_file'])]
     if not todo:
         return 0, len(task['cameras'])
-    lidar = transform_points(task['lidar_to_map'], load_lidar_points(task['lidar_path']))
-    inputs = camera_inputs_of_task(task, lidar)
+    inputs = camera_inputs_of_task(task, load_lidar_points(task['lidar_path']))
     labels = renderer.render_cameras(inputs[0], [inputs[i].cam_to_map for i in todo],
                                      [inputs[i].cam2img for i in todo], [inputs[i].image_width for i in todo])
     for index, label in zip(todo, labels):
@@ -184,9 +184,11 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
         progress: Show a tqdm bar.
 
     Returns:
-        Summary with per-split image / keyframe / scene counts, labels written and already present.
+        Summary with per-split image / keyframe / scene counts, labels written and already present, and
+        ``seconds`` (``setup``: tables, maps and checks; ``labels``: rendering and writing; ``total``).
     """
     from nuscenes import NuScenes
+    start = time.perf_counter()
     if protocol not in LABEL_PROTOCOLS:
         raise ValueError(f'unknown label protocol {protocol!r}, expected one of {LABEL_PROTOCOLS}')
     check_nuscenes_dataroot(root_path, version)
@@ -206,6 +208,7 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
 
     written = present = 0
     total = sum(len(task['cameras']) for task in tasks)
+    labels_start = time.perf_counter()
     with tqdm(total=total, unit='camera', desc='BEV labels', disable=not progress, file=sys.stderr) as bar:
         if workers <= 1:
             results = (convert_sample_task(task, renderer) for task in tasks)
@@ -220,13 +223,16 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
                     written, present = written + done, present + skipped
                     bar.update(done + skipped)
 
+    labels_seconds = time.perf_counter() - labels_start
     metainfo = dict(dataset='nuscenes', version=version, classes=list(BEV_CLASSES), bev_grid=grid.to_dict(),
                     label_protocol=protocol, scene_split=osp.basename(split_path))
-    summary = dict(version=version, label_protocol=protocol, written=written, already_present=present, splits={})
+    summary = dict(version=version, label_protocol=protocol, written=written, already_present=present, splits={},
+                   seconds=dict(setup=labels_start - start, labels=labels_seconds))
     for split in SPLITS:
         path = info_file_path(out_dir, split)
         write_json_atomic(path, dict(metainfo=dict(metainfo, split=split), data_list=items[split]))
         summary['splits'][split] = dict(
             images=len(items[split]), keyframes=len({item['sample_token'] for item in items[split]}),
             scenes=num_scenes[split], info_file=path)
+    summary['seconds']['total'] = time.perf_counter() - start
     return summary
