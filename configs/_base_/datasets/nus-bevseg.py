@@ -18,6 +18,7 @@ unlabeled_ann_file = 'semibevseg_infos_train_unlabeled-0.1.json'
 val_ann_file = 'semibevseg_infos_val.json'
 
 # LoadBEVLabel passes unlabeled samples through, so one pipeline serves labeled and unlabeled data.
+# backend_args go to the file-reading transforms; NuScenesBEVSegDataset (an mmengine BaseDataset) takes none.
 train_pipeline = [
     dict(type='LoadBEVImage', backend_args=backend_args),
     dict(type='LoadBEVLabel', bev_grid=bev_grid, backend_args=backend_args),
@@ -42,16 +43,14 @@ labeled_dataset = dict(
     ann_file=labeled_ann_file,
     with_label=True,
     bev_grid=bev_grid,
-    pipeline=train_pipeline,
-    backend_args=backend_args)
+    pipeline=train_pipeline)
 unlabeled_dataset = dict(
     type=dataset_type,
     data_root=data_root,
     ann_file=unlabeled_ann_file,
     with_label=False,
     bev_grid=bev_grid,
-    pipeline=unlabeled_pipeline,
-    backend_args=backend_args)
+    pipeline=unlabeled_pipeline)
 val_dataset = dict(
     type=dataset_type,
     data_root=data_root,
@@ -59,8 +58,7 @@ val_dataset = dict(
     with_label=True,
     bev_grid=bev_grid,
     test_mode=True,
-    pipeline=test_pipeline,
-    backend_args=backend_args)
+    pipeline=test_pipeline)
 
 # Supervised training on the labeled subset; semi-supervised configs replace the dataset and sampler.
 train_dataloader = dict(
