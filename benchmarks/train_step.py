@@ -135,12 +135,13 @@ def run_worker(args: argparse.Namespace) -> dict:
     for _ in range(args.warmup):
         step()
     synchronize(device)
-    times = []
+    times, cpu_times = [], []
     for _ in range(args.iters):
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         step()
         synchronize(device)
         times.append(time.perf_counter() - start)
+        cpu_times.append(time.process_time() - cpu_start)
     train_cuda_peak = torch.cuda.max_memory_allocated(device) if device.type == 'cuda' else None
 
     model.eval()
@@ -158,6 +159,8 @@ def run_worker(args: argparse.Namespace) -> dict:
         seconds_per_iter=float(np.mean(times)),
         seconds_per_iter_median=float(np.median(times)),
         seconds_per_iter_all=[round(t, 4) for t in times],
+        # CPU seconds of all this process's threads: a load-independent cross-check on a shared machine.
+        process_cpu_seconds_per_iter=float(np.mean(cpu_times)),
         inference_images_per_s=batch_size * args.infer_iters / infer_time,
         peak_rss_gb=peak_rss_bytes() / 1e9)
     if device.type == 'cuda':
