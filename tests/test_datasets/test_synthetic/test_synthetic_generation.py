@@ -47,8 +47,8 @@ def test_bad_arguments_are_refused_before_anything_is_written(tmp_path: Path, ar
     assert not os.path.exists(tmp_path / 'world')
 
 
-def test_an_interrupted_write_leaves_no_partial_file_and_is_cleaned_up(tmp_path: Path,
-                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+def test_an_interrupted_write_leaves_no_partial_file_and_is_cleaned_up(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     target = tmp_path / 'samples' / 'CAM_FRONT' / 'image.jpg'
 
     def killed(source: str, destination: str) -> None:

@@ -186,7 +186,7 @@ def test_ground_pixels_show_the_map_layer_under_them(nusc: NuScenes, synthetic_d
                 found = 'ground:road'   # thin white paint (not in the map) blurred into the asphalt
             counts[layer] = counts.get(layer, 0) + 1
             if found not in allowed:
-                wrong.append((record['channel'], int(row), int(col), sorted(allowed), found, pixel.tolist(), record['token']))
+                wrong.append((record['channel'], int(row), int(col), sorted(allowed), found, pixel.tolist()))
     # Every kind of surface is seen and each pixel shows the layer the map puts under it.
     assert {'drivable_area', 'walkway', 'background'} <= set(counts), counts
     assert len(wrong) <= 0.002 * sum(counts.values()), (counts, wrong[:20])

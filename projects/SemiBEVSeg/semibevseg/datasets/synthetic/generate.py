@@ -12,6 +12,7 @@ import os
 import shutil
 from typing import Dict, List, Optional, Tuple
 
+import cv2
 import numpy as np
 
 from .renderer import CameraRays, encode_jpeg, render_camera
@@ -36,8 +37,10 @@ _RENDER_SCALE = DEFAULT_RENDER_SCALE
 _RAYS: Dict[Tuple[bytes, float], CameraRays] = {}
 
 
-def _init_worker(config: WorldConfig, out_dir: str, render_scale: float) -> None:
+def _init_worker(config: WorldConfig, out_dir: str, render_scale: float, pooled: bool = False) -> None:
     global _WORLD, _OUT_DIR, _RENDER_SCALE
+    if pooled:
+        cv2.setNumThreads(1)   # parallelism comes from the worker processes; avoid oversubscribing cores
     if _WORLD is None or _WORLD.config != config:
         _WORLD = SyntheticWorld(config)
     _OUT_DIR, _RENDER_SCALE = out_dir, render_scale
@@ -125,7 +128,7 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
     else:
         method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
         context = multiprocessing.get_context(method)
-        with context.Pool(workers, initializer=_init_worker, initargs=(config, out_dir, render_scale)) as pool:
+        with context.Pool(workers, initializer=_init_worker, initargs=(config, out_dir, render_scale, True)) as pool:
             # Keyframes of a scene go to one worker together, so it builds that log's camera rays once.
             for key, indices, points, rays in pool.imap_unordered(_render_keyframe, tasks,
                                                                   chunksize=max(1, samples_per_scene // 2)):

@@ -168,4 +168,3 @@ def encode_jpeg(image_bgr: np.ndarray) -> bytes:
     if not ok:
         raise RuntimeError('cv2.imencode failed to encode a JPEG')
     return buffer.tobytes()
-

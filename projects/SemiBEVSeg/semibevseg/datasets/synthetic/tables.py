@@ -107,8 +107,7 @@ def build_tables(world: SyntheticWorld, lidar_stats: LidarStats) -> Dict[str, Li
         for k in range(scene.num_keyframes):
             indices, box_points, box_rays = lidar_stats[(s, k)]
             for position, obj_index in enumerate(indices):
-                stats_by_object.setdefault(obj_index, {})[k] = (int(box_points[position]),
-                                                               int(box_rays[position]))
+                stats_by_object.setdefault(obj_index, {})[k] = (int(box_points[position]), int(box_rays[position]))
         for obj_index, obj in enumerate(scene.objects):
             keyframes = np.nonzero(obj.present)[0]
             instance_token = token('instance', s, obj_index)
