@@ -82,7 +82,7 @@ def test_visible_box_centres_project_onto_their_class_colour(nusc: NuScenes) -> 
     palette = {**{f'box:{name}': colour for name, colour in DETECTION_CLASS_COLOURS.items()},
                **{f'box:{name}': colour for name, colour in UNMAPPED_CATEGORY_COLOURS.items()},
                **{f'ground:{name}': colour for name, colour in GROUND_COLOURS.items()}}
-    checked, wrong = 0, []
+    checked, checked_classes, wrong = 0, set(), []
     for record in _camera_records(nusc):
         camera_to_global = _sensor_to_global(nusc, record)
         K = np.asarray(nusc.get('calibrated_sensor', record['calibrated_sensor_token'])['camera_intrinsic'])
@@ -108,9 +108,10 @@ def test_visible_box_centres_project_onto_their_class_colour(nusc: NuScenes) -> 
             expected = f'box:{detection_name or box.name}'
             assert palette[expected] == box_colour(box.name)
             checked += 1
+            checked_classes.add(expected)
             if _nearest_palette_entry(pixel, palette) != expected:
                 wrong.append((record['channel'], box.name, (round(u), round(v)), pixel.tolist()))
-    assert checked >= 40
+    assert checked >= 100 and len(checked_classes) >= 12, (checked, checked_classes)
     assert not wrong, wrong
 
 
