@@ -107,4 +107,6 @@ def test_cpu_baselines_share_the_cpu_methods_model_data_and_schedule(method: str
     ignored = {'segmentor', *SEGMENTOR_PARTS}
     assert {k: v for k, v in cfg.model.items() if k not in ignored} == \
         {k: v for k, v in nuscenes.model.items() if k not in ignored}
-    assert cfg.val_cfg == nuscenes.val_cfg and cfg.custom_hooks == nuscenes.custom_hooks
+    assert cfg.val_cfg == nuscenes.val_cfg
+    # Mean Teacher keeps the CPU method's EMA hook (its decay suits the short schedule); the others have none.
+    assert cfg.custom_hooks == (reference.custom_hooks if method == 'mean-teacher' else [])
