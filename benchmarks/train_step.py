@@ -9,6 +9,7 @@ Examples:
     python benchmarks/train_step.py --batch-sizes 1 2
     python benchmarks/train_step.py --config configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py
     python benchmarks/train_step.py --device cuda --amp --batch-sizes 4 8
+    python benchmarks/train_step.py --step semi --batch-sizes 2   # 2 labeled + 2 unlabeled vs 2 labeled
 """
 import argparse
 import json
@@ -96,6 +97,51 @@ def supervised_step(model, optim_wrapper, batch_size: int, width: int, height: i
 STEPS: Dict[str, Callable] = {'sup': supervised_step}
 
 
+# ----------------------------------------------------------------------------------- semi-supervised step
+# `--step semi` (a SemiBEVSegmentor config) times one Mean-Teacher iteration on B labeled + B unlabeled
+# images and, in a second worker process, the supervised step of the same segmentor (the student's own
+# train_step, same optimiser) on the B labeled images, and reports their ratio. The ideal is about 2.3:
+# the semi step adds a teacher forward (about 1/3 of a fwd+bwd) and a second student fwd+bwd.
+DEFAULT_SEMI_CONFIG = 'configs/semibevseg/semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py'
+
+
+def semi_batch(batch_size: int, width: int, height: int) -> dict:
+    """``batch_size`` labeled samples followed by ``batch_size`` unlabeled ones (no labels)."""
+    labeled = make_batch(batch_size, width, height, seed=0)
+    unlabeled = make_batch(batch_size, width, height, seed=1)
+    for sample in unlabeled['data_samples']:
+        sample.set_metainfo(dict(is_labeled=False))
+        del sample.gt_bev_seg
+    return dict(inputs=dict(img=labeled['inputs']['img'] + unlabeled['inputs']['img']),
+                data_samples=labeled['data_samples'] + unlabeled['data_samples'])
+
+
+def check_semi_model(model) -> None:
+    if not (hasattr(model, 'teacher') and hasattr(model, 'student')):
+        raise ValueError(f'--step semi / semi-sup need a SemiBEVSegmentor config, got {type(model).__name__}')
+
+
+def semi_step(model, optim_wrapper, batch_size: int, width: int, height: int) -> Callable[[], None]:
+    """One call = one semi-supervised iteration (B labeled + B unlabeled) through ``model.train_step``."""
+    check_semi_model(model)
+
+    def step() -> None:
+        model.train_step(semi_batch(batch_size, width, height), optim_wrapper)
+    return step
+
+
+def semi_reference_step(model, optim_wrapper, batch_size: int, width: int, height: int) -> Callable[[], None]:
+    """One call = the student's supervised iteration on B labeled images (the semi step's baseline)."""
+    check_semi_model(model)
+
+    def step() -> None:
+        model.student.train_step(make_batch(batch_size, width, height), optim_wrapper)
+    return step
+
+
+STEPS.update({'semi': semi_step, 'semi-sup': semi_reference_step})
+
+
 def peak_rss_bytes() -> int:
     usage = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return usage if platform.system() == 'Darwin' else usage * 1024
@@ -169,28 +215,47 @@ def run_worker(args: argparse.Namespace) -> dict:
     return result
 
 
+def run_in_worker(args: argparse.Namespace, batch_size: int, step: str) -> dict:
+    """Run one batch size of one step in a fresh process (its peak RSS is its own)."""
+    argv = [sys.executable, osp.abspath(__file__), '--worker', '--batch-sizes', str(batch_size), '--step', step]
+    for name in ('config', 'iters', 'warmup', 'infer_iters', 'device', 'threads'):
+        value = getattr(args, name)
+        if value is not None:
+            argv += [f'--{name.replace("_", "-")}', str(value)]
+    if args.input_size:
+        argv += ['--input-size', *map(str, args.input_size)]
+    if args.amp:
+        argv.append('--amp')
+    if args.cfg_options:
+        argv += ['--cfg-options', *args.cfg_options]
+    completed = subprocess.run(argv, cwd=REPO_ROOT, capture_output=True, text=True)
+    if completed.returncode != 0:
+        sys.exit(f'benchmark worker for batch size {batch_size} ({step} step) failed:\n{completed.stderr[-4000:]}')
+    return json.loads(completed.stdout.strip().splitlines()[-1])
+
+
 def main() -> None:
     args = parse_args()
     if args.worker:
         print(json.dumps(run_worker(args)))
         return
+    if args.step in ('semi', 'semi-sup') and args.config == DEFAULT_CONFIG:
+        args.config = DEFAULT_SEMI_CONFIG
     results = []
     for batch_size in args.batch_sizes:
-        argv = [sys.executable, osp.abspath(__file__), '--worker', '--batch-sizes', str(batch_size)]
-        for name in ('config', 'iters', 'warmup', 'infer_iters', 'step', 'device', 'threads'):
-            value = getattr(args, name)
-            if value is not None:
-                argv += [f'--{name.replace("_", "-")}', str(value)]
-        if args.input_size:
-            argv += ['--input-size', *map(str, args.input_size)]
-        if args.amp:
-            argv.append('--amp')
-        if args.cfg_options:
-            argv += ['--cfg-options', *args.cfg_options]
-        completed = subprocess.run(argv, cwd=REPO_ROOT, capture_output=True, text=True)
-        if completed.returncode != 0:
-            sys.exit(f'benchmark worker for batch size {batch_size} failed:\n{completed.stderr[-4000:]}')
-        results.append(json.loads(completed.stdout.strip().splitlines()[-1]))
+        result = run_in_worker(args, batch_size, args.step)
+        if args.step == 'semi':
+            reference = run_in_worker(args, batch_size, 'semi-sup')
+            result.update(
+                supervised_reference=reference,
+                semi_over_sup_seconds=result['seconds_per_iter'] / reference['seconds_per_iter'],
+                semi_over_sup_process_cpu_seconds=(result['process_cpu_seconds_per_iter'] /
+                                                   reference['process_cpu_seconds_per_iter']),
+                semi_over_sup_peak_rss=result['peak_rss_gb'] / reference['peak_rss_gb'])
+            if 'cuda_peak_train_gb' in result:
+                result['semi_over_sup_cuda_peak_train'] = (result['cuda_peak_train_gb'] /
+                                                           reference['cuda_peak_train_gb'])
+        results.append(result)
     report = dict(
         benchmark='train_step', config=args.config, step=args.step, amp=args.amp,
         input_size=args.input_size, torch=torch.__version__, threads=args.threads or torch.get_num_threads(),

@@ -45,3 +45,7 @@ default_hooks = dict(
     logger=dict(interval=10),
     checkpoint=dict(interval=500, max_keep_ckpts=2))
 log_processor = dict(window_size=10)
+
+# The EMA horizon follows the short CPU schedule: decay 0.999 from a random start would leave 0.999^2000
+# = 13 % of the initialisation in the teacher after 2,000 iterations; decay 0.99 averages the last ~100.
+custom_hooks = [dict(type='mmdet.MeanTeacherHook', momentum=0.01, interval=1, skip_buffer=False)]

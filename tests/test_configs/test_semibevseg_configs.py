@@ -54,7 +54,9 @@ def test_config_builds_its_pipelines_and_semi_model(path: str) -> None:
     assert cfg.val_cfg.type == 'mmdet.TeacherStudentValLoop'
     assert cfg.default_hooks.checkpoint.save_best == 'teacher/mIoU'
     hooks = [hook for hook in cfg.custom_hooks if hook.type == 'mmdet.MeanTeacherHook']
-    assert len(hooks) == 1 and hooks[0].momentum == 0.001
+    # Decay 0.999 (paper); the CPU-sized synthetic schedule scales the EMA horizon down with it.
+    assert len(hooks) == 1 and hooks[0].momentum == (0.01 if 'synthetic' in path else 0.001)
+    assert not hooks[0].skip_buffer
     # Every semi-supervised switch is exercised at toy width; the real R50 builds in its own test.
     cfg.merge_from_dict(dict(model=dict(segmentor=TINY_SEGMENTOR_DELTA)))
     model = MODELS.build(cfg.model)

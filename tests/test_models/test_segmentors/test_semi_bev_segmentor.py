@@ -294,11 +294,12 @@ SYNTHETIC_CONFIG = 'configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-s
 
 
 class EMARecorder(Hook):
-    """Checks, after MeanTeacherHook, that teacher = 0.999 teacher_before + 0.001 student_after."""
+    """Checks, after MeanTeacherHook, that teacher = (1 - m) teacher_before + m student_after."""
 
     priority = 'LOWEST'
 
-    def __init__(self) -> None:
+    def __init__(self, momentum: float) -> None:
+        self.momentum = momentum
         self.deviations, self.log_keys, self.unlabeled_K = [], [], []
 
     def before_train_iter(self, runner, batch_idx: int, data_batch: dict = None) -> None:
@@ -310,7 +311,7 @@ class EMARecorder(Hook):
     def after_train_iter(self, runner, batch_idx: int, data_batch: dict = None, outputs: dict = None) -> None:
         teacher, student = runner.model.teacher.state_dict(), runner.model.student.state_dict()
         self.deviations.append(max(
-            (teacher[key] - (0.999 * before + 0.001 * student[key])).abs().max().item()
+            (teacher[key] - ((1 - self.momentum) * before + self.momentum * student[key])).abs().max().item()
             for key, before in self.before.items()))
         self.log_keys.append(set(outputs))
 
@@ -340,7 +341,8 @@ def test_semi_config_trains_with_the_runner_and_evaluates_teacher_and_student(co
     cfg.visualizer.vis_backends = [dict(type='LocalVisBackend')]
     cfg.work_dir = str(tmp_path)
     runner = Runner.from_cfg(cfg)
-    recorder = EMARecorder()
+    (ema_hook, ) = [hook for hook in cfg.custom_hooks if hook.type == 'mmdet.MeanTeacherHook']
+    recorder = EMARecorder(ema_hook.momentum)
     runner.register_hook(recorder)
     runner.train()
 
