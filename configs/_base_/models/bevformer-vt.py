@@ -22,3 +22,13 @@ bevformer_view_transformer = dict(
     bev_grid=dict(x_min=-25.0, x_max=25.0, z_min=1.0, z_max=50.0, resolution=0.25),
     feature_resolution=0.5,
     out_channels=64)
+
+# For the CPU-sized synthetic-world models (ResNet-18, 128-channel FPN, 400 x 300 input): 1 m queries
+# (49 x 50, bilinearly upsampled, centre-aligned, to the 98 x 100 feature grid), 64 channels, two layers.
+bevformer_view_transformer_cpu = dict(
+    bevformer_view_transformer,
+    in_channels=128,
+    embed_dims=64,
+    num_layers=2,
+    query_resolution=1.0,
+    feedforward_channels=128)
