@@ -7,7 +7,8 @@ from mmdet3d.registry import MODELS
 from projects.SemiBEVSeg.semibevseg.models.view_transformers import BEVFormerViewTransformer
 from projects.SemiBEVSeg.semibevseg.models.view_transformers.bevformer_layers import (
     PillarCrossAttention, pillar_points, project_pillar_points)
-from projects.SemiBEVSeg.semibevseg.structures import BEVGrid, flip_intrinsics, project_to_image, scale_intrinsics
+from projects.SemiBEVSeg.semibevseg.structures import (BEVGrid, flip_intrinsics, project_to_image,
+                                                       scale_intrinsics)
 
 IMG_SHAPE = (600, 800)  # H, W of the network input
 # nuScenes CAM_FRONT intrinsics resized from 1600 x 900 to 800 x 600.
@@ -189,6 +190,17 @@ def test_each_sample_is_transformed_with_its_own_intrinsics() -> None:
         for b in range(2):
             alone = view_transformer([f[b:b + 1] for f in features], cam2img[b:b + 1], img_shape)
             torch.testing.assert_close(batched[b:b + 1], alone, atol=1e-5, rtol=1e-5)
+
+
+def test_runs_under_mixed_precision_autocast() -> None:
+    # AMP training (AmpOptimWrapper) mixes half- and single-precision tensors inside the attention.
+    view_transformer = small_view_transformer()
+    features, cam2img, img_shape = small_inputs()
+    with torch.autocast('cpu', dtype=torch.bfloat16):
+        bev = view_transformer(features, cam2img, img_shape)
+    assert bev.shape == (2, 64, 98, 100) and torch.isfinite(bev.float()).all()
+    bev.float().mean().backward()
+    assert view_transformer.bev_queries.weight.grad is not None
 
 
 def test_bad_inputs_are_named() -> None:

@@ -7,7 +7,8 @@ from mmdet3d.registry import MODELS
 from torch import nn
 
 from .base_view_transformer import BaseViewTransformer
-from .bevformer_layers import BEVFormerEncoderLayer, bev_self_reference_points, pillar_points, project_pillar_points
+from .bevformer_layers import (BEVFormerEncoderLayer, bev_self_reference_points, pillar_points,
+                               project_pillar_points)
 
 
 @MODELS.register_module()
@@ -54,7 +55,8 @@ class BEVFormerViewTransformer(BaseViewTransformer):
         super().__init__(bev_grid=bev_grid, feature_resolution=feature_resolution, out_channels=out_channels,
                          init_cfg=init_cfg)
         if embed_dims % 2 or embed_dims % num_heads:
-            raise ValueError(f'embed_dims must be even and divisible by num_heads={num_heads}, got {embed_dims}')
+            raise ValueError(f'embed_dims must be even and divisible by num_heads={num_heads}, '
+                             f'got {embed_dims}')
         if len(pillar_heights) == 0 or num_layers < 1 or num_levels < 1:
             raise ValueError(f'need at least one pillar height, layer and level, got pillar_heights='
                              f'{pillar_heights}, num_layers={num_layers}, num_levels={num_levels}')
@@ -81,7 +83,8 @@ class BEVFormerViewTransformer(BaseViewTransformer):
             for _ in range(num_layers))
         self.output_projection = nn.Linear(embed_dims, out_channels)
 
-        self.register_buffer('pillar_points', pillar_points(self.query_grid, pillar_heights), persistent=False)
+        self.register_buffer('pillar_points', pillar_points(self.query_grid, pillar_heights),
+                             persistent=False)
         self.register_buffer('self_reference_points', bev_self_reference_points(self.query_grid),
                              persistent=False)
         self.register_buffer('query_shape', torch.tensor([[num_rows, num_cols]]), persistent=False)
@@ -125,15 +128,13 @@ class BEVFormerViewTransformer(BaseViewTransformer):
         reference_points, visible = self.reference_points(cam2img, img_shape)
 
         num_rows, num_cols = self.query_grid.shape
-        query = self.bev_queries.weight.to(value.dtype).unsqueeze(0).expand(batch_size, -1, -1)  # B x N x C
-        query_mask = value.new_zeros((1, num_rows, num_cols))
-        query_pos = self.positional_encoding(query_mask).to(value.dtype).flatten(2).transpose(1, 2)
-        query_pos = query_pos.expand(batch_size, -1, -1)
-        self_reference_points = self.self_reference_points.to(value.dtype)[None, :, None].expand(
-            batch_size, -1, -1, -1)  # B x N x 1 x 2
+        query = self.bev_queries.weight.unsqueeze(0).expand(batch_size, -1, -1)  # B x N x C
+        query_mask = query.new_zeros((1, num_rows, num_cols))
+        query_pos = self.positional_encoding(query_mask).flatten(2).transpose(1, 2).expand(batch_size, -1, -1)
+        self_reference_points = self.self_reference_points[None, :, None].expand(batch_size, -1, -1, -1)
         for layer in self.layers:
-            query = layer(query, query_pos, self_reference_points, self.query_shape, value,
-                          reference_points.to(value.dtype), visible, spatial_shapes, level_start_index)
+            query = layer(query, query_pos, self_reference_points, self.query_shape, value, reference_points,
+                          visible, spatial_shapes, level_start_index)
 
         bev = self.output_projection(query).transpose(1, 2).reshape(batch_size, -1, num_rows, num_cols)
         if (num_rows, num_cols) != self.feature_shape:

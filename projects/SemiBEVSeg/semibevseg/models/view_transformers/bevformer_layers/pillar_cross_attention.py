@@ -78,6 +78,7 @@ class PillarCrossAttention(BaseModule):
             spatial_shapes=spatial_shapes, level_start_index=level_start_index)  # B x M x C
         pair_update = pair_update * keep.unsqueeze(-1).to(pair_update.dtype)
 
-        update = query.new_zeros(batch_size, num_queries, embed_dims).scatter_add(1, gather_index, pair_update)
+        update = pair_update.new_zeros(batch_size, num_queries, embed_dims)
+        update = update.scatter_add(1, gather_index, pair_update)  # B x N x C: sum over visible points
         num_visible = visible.sum(dim=-1, keepdim=True).clamp(min=1).to(update.dtype)  # B x N x 1
         return query + self.dropout(update / num_visible)
