@@ -8,6 +8,9 @@ tool writes the resolved config it runs (into the report folder, so the run is r
   ``milestones`` scaled by the same factor;
 - checkpoints every validation (and the last one), logging at most every ``val_interval / 2`` iterations,
   validation metrics logged at their iteration (``log_metric_by_epoch=False``);
+- the ``mmdet.MeanTeacherHook`` momentum ``m`` raised to ``1 - (1 - m) ** (old_iters / max_iters)``, so the
+  teacher averages the same fraction of the (shorter) run: at 0.001 over 2,000 iterations a 150-iteration
+  run would leave the teacher ~86 % at its initial weights and its evaluation would measure the init;
 - a ``BEVSegVisualizationHook`` (unless the config has one) drawing every ``--vis-interval`` val batches;
 - optionally the dataloader worker count, and a subset of ``--val-samples`` validation / test images
   spread evenly over the split (every image costs a forward pass per evaluated model at each validation).
@@ -54,6 +57,9 @@ def shorten_schedule(cfg: Config, max_iters: int, val_interval: int) -> None:
                          f'{train_cfg}')
     old_iters = train_cfg['max_iters']
     train_cfg.max_iters, train_cfg.val_interval = max_iters, val_interval
+    for hook in cfg.get('custom_hooks') or []:
+        if hook.get('type') in ('mmdet.MeanTeacherHook', 'MeanTeacherHook'):
+            hook['momentum'] = 1 - (1 - hook.get('momentum', 0.001)) ** (old_iters / max_iters)
     schedulers = cfg.get('param_scheduler') or []
     for scheduler in schedulers if isinstance(schedulers, list) else [schedulers]:
         if scheduler.get('by_epoch', True):
