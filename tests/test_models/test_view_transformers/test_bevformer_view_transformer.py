@@ -214,3 +214,36 @@ def test_bad_inputs_are_named() -> None:
         view_transformer(features, cam2img[:, :2], img_shape)
     with pytest.raises(ValueError, match='embed_dims'):
         small_view_transformer(embed_dims=30, num_heads=4)
+
+
+def view_transformer_owners(node, path: str = 'model') -> list:
+    """``(path, dict)`` of every segmentor config (a dict with a ``view_transformer``) inside ``node``."""
+    owners = [(path, node)] if isinstance(node, dict) and 'view_transformer' in node else []
+    children = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for key, child in children:
+        owners += view_transformer_owners(child, f'{path}.{key}')
+    return owners
+
+
+def test_every_method_and_ablation_config_takes_the_bevformer_view_transformer() -> None:
+    # Swapping in configs/_base_/models/bevformer-vt.py (full or CPU size, chosen by the FPN width) must
+    # fit every method's segmentor: the neck's channels and levels are what the VT is built for.
+    from pathlib import Path
+
+    from projects.SemiBEVSeg.semibevseg.engine import load_config
+    root = Path(__file__).resolve().parents[3]
+    fragment = load_config(str(root / 'configs/_base_/models/bevformer-vt.py'))
+    by_width = {cfg['in_channels']: cfg for cfg in (fragment.bevformer_view_transformer,
+                                                    fragment.bevformer_view_transformer_cpu)}
+    configs = sorted((root / 'configs').glob('[!_]*/**/*.py'))
+    assert len(configs) > 40
+    checked = 0
+    for config in configs:
+        for path, segmentor in view_transformer_owners(load_config(str(config)).model):
+            neck = segmentor['neck']
+            swapped = by_width.get(neck['out_channels'])
+            assert swapped is not None, f'{config}: {path}.neck.out_channels={neck["out_channels"]}'
+            assert swapped['num_levels'] == neck['num_outs'], f'{config}: {path}.neck.num_outs'
+            assert segmentor['view_transformer']['out_channels'] == swapped['out_channels'] == 64
+            checked += 1
+    assert checked >= len(configs)
