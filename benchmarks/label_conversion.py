@@ -50,13 +50,13 @@ nuscenes = NuScenes(version, root, verbose=False)
 locations = sorted({nuscenes.get('log', scene['log_token'])['location'] for scene in nuscenes.scene})
 map_data = {location: pon.load_map_data(root, location) for location in locations}
 os.makedirs(out, exist_ok=True)
-labels_start = time.perf_counter()
+labels_start, cpu_start = time.perf_counter(), time.process_time()
 cameras = 0
 for scene in nuscenes.scene:
     pon.process_scene(nuscenes, map_data, scene, config)
     cameras += 6 * sum(1 for _ in nusc_utils.iterate_samples(nuscenes, scene['first_sample_token']))
 print(json.dumps(dict(cameras=cameras, labels_s=time.perf_counter() - labels_start,
-                      setup_s=labels_start - start)))
+                      labels_cpu_s=time.process_time() - cpu_start, setup_s=labels_start - start)))
 '''
 
 
@@ -78,7 +78,7 @@ def time_ours(data_root: str, version: str, workers: int, protocol: str = 'exact
         summary = convert_nuscenes(data_root, version, out_dir, workers=workers, protocol=protocol, progress=False)
         cameras = summary['written']
         return dict(cameras=cameras, labels_s=summary['seconds']['labels'], setup_s=summary['seconds']['setup'],
-                    out_dir=out_dir)
+                    labels_cpu_s=summary['seconds']['labels_cpu'] if workers == 1 else None, out_dir=out_dir)
     except BaseException:
         shutil.rmtree(out_dir, ignore_errors=True)
         raise
@@ -110,10 +110,15 @@ def mismatched_cells(ours_dir: str, pon_dir: str) -> dict:
 
 
 def best(runs: List[dict]) -> dict:
+    """The fastest run's figures; single-process runs also give cameras per CPU second (robust to a
+    shared machine, where wall time also counts other processes' turns)."""
     run = min(runs, key=lambda r: r['labels_s'])
-    return dict(keyframe_cameras=run['cameras'], keyframe_cameras_per_s=run['cameras'] / run['labels_s'],
-                labels_s=run['labels_s'], setup_s=run['setup_s'],
-                all_runs_keyframe_cameras_per_s=[r['cameras'] / r['labels_s'] for r in runs])
+    result = dict(keyframe_cameras=run['cameras'], keyframe_cameras_per_s=run['cameras'] / run['labels_s'],
+                  labels_s=run['labels_s'], setup_s=run['setup_s'],
+                  all_runs_keyframe_cameras_per_s=[r['cameras'] / r['labels_s'] for r in runs])
+    if run.get('labels_cpu_s') is not None:
+        result['keyframe_cameras_per_cpu_s'] = max(r['cameras'] / r['labels_cpu_s'] for r in runs)
+    return result
 
 
 def main(argv: List[str] = None) -> None:
@@ -145,6 +150,9 @@ def main(argv: List[str] = None) -> None:
             pon_rate = report['results']['pon_single_process']['keyframe_cameras_per_s']
             report['speedup_vs_pon'] = {name: report['results'][name]['keyframe_cameras_per_s'] / pon_rate
                                         for name in configs}
+            report['speedup_vs_pon']['ours_1_worker_per_cpu_s'] = (
+                report['results']['ours_1_worker']['keyframe_cameras_per_cpu_s']
+                / report['results']['pon_single_process']['keyframe_cameras_per_cpu_s'])
             convex = time_ours(args.data_root, args.version, 1, protocol='pon-convex')
             dirs.append(convex['out_dir'])
             report['pon_convex_vs_pon'] = mismatched_cells(convex['out_dir'], pon_dir)

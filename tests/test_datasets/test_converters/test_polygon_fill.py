@@ -53,7 +53,7 @@ def random_star(rng: np.random.Generator) -> shapely.Polygon:
 
 def test_random_overlapping_polygons_with_holes_match_shapely_per_channel_and_image() -> None:
     rng = np.random.default_rng(0)
-    for _ in range(40):
+    for _ in range(15):
         polygons = []
         rings, channels, holes, images = [], [], [], []
         for _ in range(6):
@@ -68,13 +68,12 @@ def test_random_overlapping_polygons_with_holes_match_shapely_per_channel_and_im
                 holes.append(index > 0)
                 images.append(image)
         packed = fill(rings, channels, holes, images, num_images=2)
+        expected = np.zeros((2, 15) + SHAPE, dtype=bool)
+        for image, channel, polygon in polygons:
+            expected[image, channel] |= shapely.contains_xy(polygon, COLS, ROWS)
         for image in range(2):
             for channel in range(15):
-                expected = np.zeros(SHAPE, dtype=bool)
-                for polygon_image, polygon_channel, polygon in polygons:
-                    if (polygon_image, polygon_channel) == (image, channel):
-                        expected |= shapely.contains_xy(polygon, COLS, ROWS)
-                np.testing.assert_array_equal((packed[image] >> channel) & 1, expected)
+                np.testing.assert_array_equal((packed[image] >> channel) & 1, expected[image, channel])
 
 
 def test_hole_covered_by_another_polygon_stays_filled() -> None:

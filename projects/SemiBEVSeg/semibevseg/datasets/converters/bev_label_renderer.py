@@ -107,17 +107,18 @@ class OcclusionRays:
             ``n x Z x X`` bool, True where occluded.
         """
         point_x, point_z = np.atleast_2d(point_x), np.atleast_2d(point_z)
-        camera, column = np.nonzero(point_z > 0)
-        depth = point_z[camera, column]
-        # Same operations as PON's x / z / ray_width - ray_offset, in place.
-        ray = point_x[camera, column] / depth
+        ahead = point_z > 0
+        depth = point_z[ahead]
+        ray = point_x[ahead] / depth  # PON's x / z / ray_width - ray_offset, in place
         ray /= self.ray_width
         ray -= self.ray_offset
         np.rint(ray, out=ray)
         keep = (ray >= self.first_ray) & (ray < self.num_rays)
-        max_depth = np.zeros(len(point_z) * self.num_rays)
-        np.maximum.at(max_depth, camera[keep] * self.num_rays + ray[keep].astype(np.int64), depth[keep])
-        return max_depth.reshape(len(point_z), self.num_rays)[:, self.cell_rays] < self.z
+        first_bin = np.broadcast_to((np.arange(len(point_z)) * self.num_rays)[:, None], point_z.shape)[ahead]
+        max_depth = np.zeros(len(point_z) * self.num_rays, dtype=point_z.dtype)
+        np.maximum.at(max_depth, first_bin[keep] + ray[keep].astype(np.int64), depth[keep])
+        # np.take: several times faster than fancy indexing for this gather.
+        return np.take(max_depth.reshape(len(point_z), self.num_rays), self.cell_rays, axis=1) < self.z
 
 
 class BEVLabelRenderer:
@@ -194,17 +195,24 @@ class BEVLabelRenderer:
             raise KeyError(f'no map geometry loaded for location {inputs.location!r}')
         geometry = self.map_geometries[inputs.location]
         # Only the camera-frame x and z of lidar points matter (rays live in the BEV plane).
-        points = np.asarray(inputs.lidar_points, dtype=np.float64).reshape(-1, 3)
         lidar_to_cam = np.linalg.inv(cam_to_map)
-        if inputs.lidar_to_map is not None and self.protocol == 'exact':
-            lidar_to_cam = lidar_to_cam @ np.asarray(inputs.lidar_to_map, dtype=np.float64)
-        elif inputs.lidar_to_map is not None:
-            points = transform_points(inputs.lidar_to_map, points)  # via the map frame, as PON did
-        lidar_to_cam = lidar_to_cam[:, [0, 2]]  # n x 2 x 4: the rows giving camera x and z
-        point_xz = (lidar_to_cam[:, :, :3].reshape(-1, 3) @ points.T).reshape(num_cameras, 2, -1)
-        point_xz += lidar_to_cam[:, :, 3:]
+        if self.protocol == 'exact':
+            # float32 (the sweep's own precision, ~1e-5 m here) halves the memory traffic of the
+            # largest arrays of a keyframe; ray bins and depths are unaffected at this resolution.
+            points = np.asarray(inputs.lidar_points, dtype=np.float32).reshape(-1, 3)
+            if inputs.lidar_to_map is not None:
+                lidar_to_cam = lidar_to_cam @ np.asarray(inputs.lidar_to_map, dtype=np.float64)
+            lidar_to_cam = lidar_to_cam.astype(np.float32)
+        else:
+            points = np.asarray(inputs.lidar_points, dtype=np.float64).reshape(-1, 3)
+            if inputs.lidar_to_map is not None:
+                points = transform_points(inputs.lidar_to_map, points)  # via the map frame, as PON did
+        # n x N camera-frame x and z (contiguous, for fast boolean indexing).
+        points_t = np.ascontiguousarray(points.T)
+        point_x = lidar_to_cam[:, 0, :3] @ points_t + lidar_to_cam[:, 0, 3:]
+        point_z = lidar_to_cam[:, 2, :3] @ points_t + lidar_to_cam[:, 2, 3:]
         unseen = ~field_of_view_mask(cam2img, image_width, self._x_over_z, right_open=self.protocol != 'exact')
-        unseen |= self._occlusion.mask(point_xz[:, 0], point_xz[:, 1])
+        unseen |= self._occlusion.mask(point_x, point_z)
         if self.protocol == 'exact':
             packed = self._fill_exact(geometry, inputs, cam_to_map)
             return packed | (unseen.astype(np.uint16) << INVALID_BIT)

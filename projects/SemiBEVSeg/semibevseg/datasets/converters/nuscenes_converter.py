@@ -185,7 +185,8 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
 
     Returns:
         Summary with per-split image / keyframe / scene counts, labels written and already present, and
-        ``seconds`` (``setup``: tables, maps and checks; ``labels``: rendering and writing; ``total``).
+        ``seconds`` (``setup``: tables, maps and checks; ``labels``: rendering and writing; ``labels_cpu``:
+        this process's CPU time for it, i.e. without the workers'; ``total``).
     """
     from nuscenes import NuScenes
     start = time.perf_counter()
@@ -208,7 +209,7 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
 
     written = present = 0
     total = sum(len(task['cameras']) for task in tasks)
-    labels_start = time.perf_counter()
+    labels_start, labels_cpu_start = time.perf_counter(), time.process_time()
     with tqdm(total=total, unit='camera', desc='BEV labels', disable=not progress, file=sys.stderr) as bar:
         if workers <= 1:
             results = (convert_sample_task(task, renderer) for task in tasks)
@@ -223,11 +224,11 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
                     written, present = written + done, present + skipped
                     bar.update(done + skipped)
 
-    labels_seconds = time.perf_counter() - labels_start
+    labels_seconds, labels_cpu_seconds = time.perf_counter() - labels_start, time.process_time() - labels_cpu_start
     metainfo = dict(dataset='nuscenes', version=version, classes=list(BEV_CLASSES), bev_grid=grid.to_dict(),
                     label_protocol=protocol, scene_split=osp.basename(split_path))
     summary = dict(version=version, label_protocol=protocol, written=written, already_present=present, splits={},
-                   seconds=dict(setup=labels_start - start, labels=labels_seconds))
+                   seconds=dict(setup=labels_start - start, labels=labels_seconds, labels_cpu=labels_cpu_seconds))
     for split in SPLITS:
         path = info_file_path(out_dir, split)
         write_json_atomic(path, dict(metainfo=dict(metainfo, split=split), data_list=items[split]))

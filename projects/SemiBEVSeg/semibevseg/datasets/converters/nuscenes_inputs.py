@@ -100,7 +100,7 @@ def box_label_channel(category_name: str) -> int:
 
 
 def load_lidar_points(path: str) -> np.ndarray:
-    """``N x 3`` points of a ``.pcd.bin`` sweep in the lidar frame, via the devkit's ``LidarPointCloud``.
+    """``N x 3`` float32 points of a ``.pcd.bin`` sweep in the lidar frame, via the devkit's ``LidarPointCloud``.
 
     Raises:
         FileNotFoundError / ValueError naming ``path`` for a missing or truncated file.
@@ -112,7 +112,7 @@ def load_lidar_points(path: str) -> np.ndarray:
     if size % LIDAR_POINT_BYTES:
         raise ValueError(f'lidar file {path} has {size} bytes, not a whole number of {LIDAR_POINT_BYTES}-byte '
                          f'points (truncated?)')
-    return LidarPointCloud.from_file(path).points[:3].T.astype(np.float64)
+    return np.ascontiguousarray(LidarPointCloud.from_file(path).points[:3].T)
 
 
 def pose_matrix(record: dict) -> np.ndarray:

@@ -75,7 +75,7 @@ def fill_rings_exact(vertices: np.ndarray, ring_lengths: np.ndarray, ring_channe
     if total == 0:
         return packed
     edge = np.repeat(np.arange(len(counts)), counts)
-    row = first_row[edge] + np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    row = np.arange(total) - np.repeat(np.cumsum(counts) - counts - first_row, counts)
     t = (row + 0.5 - row0[edge]) / (row1[edge] - row0[edge])
     crossing_col = col0[edge] + t * (col1[edge] - col0[edge])
     # A crossing changes the winding number of the cells whose centre lies to its right, the first
@@ -84,21 +84,21 @@ def fill_rings_exact(vertices: np.ndarray, ring_lengths: np.ndarray, ring_channe
     first_col = np.clip(np.floor(crossing_col - 0.5) + 1, 0, num_cols).astype(np.int64)
     line = edge_line[edge] * num_rows + row
     order = np.argsort(line * (num_cols + 1) + first_col)
-    weight = edge_weight[edge][order]
+    weight = edge_weight[edge[order]]
     winding_after = np.cumsum(weight)  # lines are consecutive and each sums to 0: no reset needed
     winding_before = winding_after - weight
     starts = (winding_before <= 0) & (winding_after > 0)
-    stops = (winding_before > 0) & (winding_after <= 0)
-    changes = starts | stops
-    line, first_col = line[order][changes], first_col[order][changes]
-    bit = np.left_shift(1, (line // num_rows) % 16).astype(np.uint16)
+    changes = starts | ((winding_before > 0) & (winding_after <= 0))
+    changed = order[changes]
+    line, first_col = line[changed], first_col[changed]
+    bit = np.left_shift(1, (line // num_rows) % 16).astype(np.int32)
     image_row = (line // num_rows // 16) * num_rows + line % num_rows
-    # Column-major accumulation, so that the running sum adds whole contiguous rows. uint16 arithmetic
-    # wraps modulo 2**16, which is exact here: every prefix sum is a packed value in [0, 2**15).
-    steps = np.zeros((num_cols + 1, num_images * num_rows), dtype=np.uint16)
-    np.add.at(steps, (first_col, image_row), np.where(starts[changes], bit, -bit.astype(np.int32)).astype(np.uint16))
-    sums = np.cumsum(steps[:num_cols], axis=0, dtype=np.uint16)
-    return sums.T.reshape(num_images, num_rows, num_cols)
+    # Column-major accumulation, so that the running sum adds whole contiguous rows (int32: numpy's
+    # running sum is several times faster on it than on uint16).
+    steps = np.zeros((num_cols + 1) * num_images * num_rows, dtype=np.int32)
+    np.add.at(steps, first_col * (num_images * num_rows) + image_row, np.where(starts[changes], bit, -bit))
+    sums = np.cumsum(steps.reshape(num_cols + 1, num_images * num_rows)[:num_cols], axis=0, dtype=np.int32)
+    return sums.T.astype(np.uint16).reshape(num_images, num_rows, num_cols)
 
 
 def fill_convex_pon(mask: np.ndarray, ring: np.ndarray, value: int = 1) -> None:
