@@ -210,8 +210,12 @@ def test_bad_inputs_are_named() -> None:
         view_transformer(features[:2], cam2img, img_shape)
     with pytest.raises(ValueError, match='FPN level 1'):
         view_transformer([features[0], features[1][:, :8], features[2]], cam2img, img_shape)
-    with pytest.raises(ValueError, match='cam2img'):
+    with pytest.raises(ValueError, match='cam2img must be B x 3 x 3'):
         view_transformer(features, cam2img[:, :2], img_shape)
+    with pytest.raises(ValueError, match='cam2img must be B x 3 x 3'):
+        view_transformer(features, cam2img[0], img_shape)
+    with pytest.raises(ValueError, match='1 matrices for a batch of 2'):
+        view_transformer(features, cam2img[:1], img_shape)
     with pytest.raises(ValueError, match='embed_dims'):
         small_view_transformer(embed_dims=30, num_heads=4)
 

@@ -122,10 +122,10 @@ class BEVFormerViewTransformer(BaseViewTransformer):
         """
         value, spatial_shapes = self._flatten_features(features)
         batch_size = value.shape[0]
+        reference_points, visible = self.reference_points(cam2img, img_shape)  # checks cam2img's shape
         if cam2img.shape[0] != batch_size:
             raise ValueError(f'cam2img has {cam2img.shape[0]} matrices for a batch of {batch_size}')
         level_start_index = torch.cat([spatial_shapes.new_zeros(1), spatial_shapes.prod(1).cumsum(0)[:-1]])
-        reference_points, visible = self.reference_points(cam2img, img_shape)
 
         num_rows, num_cols = self.query_grid.shape
         query = self.bev_queries.weight.unsqueeze(0).expand(batch_size, -1, -1)  # B x N x C
