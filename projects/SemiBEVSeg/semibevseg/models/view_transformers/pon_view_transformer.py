@@ -191,8 +191,11 @@ class DenseTransformer(nn.Module):
         Returns:
             ``B x C x out_depth x X``.
         """
-        grid = self.sampling_grid(cam2img, polar.shape[-1]).to(polar.dtype)
-        return F.grid_sample(polar, grid, mode='bilinear', padding_mode='zeros', align_corners=False)
+        # Sample in at least float32: a half-precision grid would misplace columns by ~0.05 px.
+        dtype = torch.promote_types(polar.dtype, torch.float32)
+        grid = self.sampling_grid(cam2img, polar.shape[-1]).to(dtype)
+        bev = F.grid_sample(polar.to(dtype), grid, mode='bilinear', padding_mode='zeros', align_corners=False)
+        return bev.to(polar.dtype)
 
 
 @MODELS.register_module()
