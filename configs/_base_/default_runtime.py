@@ -6,7 +6,9 @@ default_hooks = dict(
     logger=dict(type='LoggerHook', interval=50),
     param_scheduler=dict(type='ParamSchedulerHook'),
     checkpoint=dict(type='CheckpointHook', interval=1, max_keep_ckpts=3),
-    sampler_seed=dict(type='DistSamplerSeedHook'))
+    sampler_seed=dict(type='DistSamplerSeedHook'),
+    # Refuses a load_from / resume checkpoint that does not fit the model (mmengine loads non-strictly).
+    checkpoint_compatibility=dict(type='CheckpointCompatibilityHook'))
 
 env_cfg = dict(
     cudnn_benchmark=False,

@@ -1,10 +1,11 @@
 from .checkpoint_safety import (checkpoint_safe_globals, history_buffer_getattr,
                                 register_checkpoint_safe_globals)
+from .checkpoint_compatibility_hook import CheckpointCompatibilityHook, checkpoint_mismatches
 from .config_loading import load_config
 from .launch import configure_launch
 from .non_finite_loss_guard import (NON_FINITE_POLICIES, NonFiniteLossError, NonFiniteLossGuardMixin,
                                     non_finite_terms)
 
-__all__ = ['checkpoint_safe_globals', 'history_buffer_getattr', 'register_checkpoint_safe_globals',
+__all__ = ['CheckpointCompatibilityHook', 'checkpoint_mismatches', 'checkpoint_safe_globals', 'history_buffer_getattr', 'register_checkpoint_safe_globals',
            'load_config', 'configure_launch', 'NON_FINITE_POLICIES', 'NonFiniteLossError',
            'NonFiniteLossGuardMixin', 'non_finite_terms']
