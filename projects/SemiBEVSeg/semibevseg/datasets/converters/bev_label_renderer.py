@@ -251,7 +251,7 @@ class BEVLabelRenderer:
         # Every camera gets its own copy of the rings in its own cell coordinates.
         map_to_cell = np.linalg.inv(np.stack([bev_plane_affine(pose) for pose in cam_to_map])
                                     @ self.grid.bev_to_camera_affine())
-        cells = np.einsum('nij,vj->nvi', map_to_cell[:, :2, :2], map_vertices) + map_to_cell[:, None, :2, 2]
+        cells = map_vertices @ map_to_cell[:, :2, :2].transpose(0, 2, 1) + map_to_cell[:, None, :2, 2]
         return fill_rings_exact(cells.reshape(-1, 2), np.tile(lengths, num_cameras), np.tile(channels, num_cameras),
                                 np.tile(holes, num_cameras), self.grid.shape,
                                 np.repeat(np.arange(num_cameras), len(lengths)), num_cameras)

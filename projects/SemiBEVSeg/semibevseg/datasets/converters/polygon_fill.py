@@ -83,7 +83,8 @@ def fill_rings_exact(vertices: np.ndarray, ring_lengths: np.ndarray, ring_channe
     # all its crossings and its winding returns to 0 at its end.
     first_col = np.clip(np.floor(crossing_col - 0.5) + 1, 0, num_cols).astype(np.int64)
     line = edge_line[edge] * num_rows + row
-    order = np.argsort(line * (num_cols + 1) + first_col)
+    key = line * (num_cols + 1) + first_col
+    order = np.argsort(key.astype(np.int32) if num_images * 16 * num_rows * (num_cols + 1) < 2**31 else key)
     weight = edge_weight[edge[order]]
     winding_after = np.cumsum(weight)  # lines are consecutive and each sums to 0: no reset needed
     winding_before = winding_after - weight
