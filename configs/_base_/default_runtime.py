@@ -8,7 +8,9 @@ default_hooks = dict(
     checkpoint=dict(type='CheckpointHook', interval=1, max_keep_ckpts=3),
     sampler_seed=dict(type='DistSamplerSeedHook'),
     # Refuses a load_from / resume checkpoint that does not fit the model (mmengine loads non-strictly).
-    checkpoint_compatibility=dict(type='CheckpointCompatibilityHook'))
+    checkpoint_compatibility=dict(type='CheckpointCompatibilityHook'),
+    # A NaN / Inf loss term: 'stop' (before the optimizer step, naming term and iteration) or 'skip'.
+    non_finite_loss=dict(type='NonFiniteLossHook', policy='stop'))
 
 env_cfg = dict(
     cudnn_benchmark=False,

@@ -2,6 +2,8 @@
 checkpoint carrying an arbitrary pickled object is refused."""
 import os
 import pickle
+import subprocess
+import sys
 
 import pytest
 import torch
@@ -79,6 +81,18 @@ def test_resume_continues_from_checkpoint(tmp_path) -> None:
     uninterrupted.train()
     for name, value in uninterrupted.model.state_dict().items():
         torch.testing.assert_close(resumed.model.state_dict()[name], value, msg=name)
+
+
+def test_fresh_process_loads_a_runner_checkpoint(tmp_path) -> None:
+    # A new process has built no HistoryBuffer yet, as when `tools/train.py --resume` starts.
+    work_dir = str(tmp_path / 'run')
+    build_runner(work_dir, max_iters=3).train()
+    code = ('import torch, projects.SemiBEVSeg.semibevseg; '
+            f'print(torch.load({os.path.join(work_dir, "iter_3.pth")!r}, map_location="cpu")["meta"]["iter"])')
+    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                            cwd=os.path.join(os.path.dirname(__file__), '..', '..'))
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.strip().endswith('3')
 
 
 def test_load_from_warm_starts_weights(tmp_path) -> None:

@@ -3,9 +3,10 @@ from .checkpoint_safety import (checkpoint_safe_globals, history_buffer_getattr,
 from .checkpoint_compatibility_hook import CheckpointCompatibilityHook, checkpoint_mismatches
 from .config_loading import load_config
 from .launch import configure_launch
+from .non_finite_loss_hook import NonFiniteLossHook
 from .non_finite_loss_guard import (NON_FINITE_POLICIES, NonFiniteLossError, NonFiniteLossGuardMixin,
                                     non_finite_terms)
 
 __all__ = ['CheckpointCompatibilityHook', 'checkpoint_mismatches', 'checkpoint_safe_globals', 'history_buffer_getattr', 'register_checkpoint_safe_globals',
            'load_config', 'configure_launch', 'NON_FINITE_POLICIES', 'NonFiniteLossError',
-           'NonFiniteLossGuardMixin', 'non_finite_terms']
+           'NonFiniteLossGuardMixin', 'NonFiniteLossHook', 'non_finite_terms']

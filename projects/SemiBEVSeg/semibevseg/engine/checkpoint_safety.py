@@ -30,7 +30,9 @@ def history_buffer_getattr(owner: Any, name: str) -> Callable:
     Raises:
         pickle.UnpicklingError: For any other object or attribute.
     """
-    allowed = getattr(HistoryBuffer, '_statistics_methods', {})
+    if not HistoryBuffer._statistics_methods:
+        HistoryBuffer()  # mmengine registers its default statistics when the first buffer is built
+    allowed = HistoryBuffer._statistics_methods
     if owner is HistoryBuffer and name in allowed:
         return getattr(HistoryBuffer, name)
     raise pickle.UnpicklingError(

@@ -31,14 +31,11 @@ class NonFiniteLossGuardMixin:
     - ``'skip'``: drop the step, log a warning and count it in the message hub
       (``train/skipped_non_finite_steps``, reported with the other training logs).
 
-    The model sets :attr:`non_finite_loss` (one of :data:`NON_FINITE_POLICIES`) in its constructor.
+    The policy is :attr:`non_finite_loss`, ``'stop'`` unless ``NonFiniteLossHook(policy=...)`` (in the
+    default runtime's hooks) sets it from the config.
     """
 
     non_finite_loss: str = 'stop'
-
-    def check_non_finite_policy(self) -> None:
-        if self.non_finite_loss not in NON_FINITE_POLICIES:
-            raise ValueError(f'non_finite_loss must be one of {NON_FINITE_POLICIES}, got {self.non_finite_loss!r}')
 
     def train_step(self, data: Union[dict, tuple, list],
                    optim_wrapper: OptimWrapper) -> Dict[str, torch.Tensor]:

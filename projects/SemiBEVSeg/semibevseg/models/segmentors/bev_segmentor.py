@@ -8,13 +8,14 @@ from mmdet3d.structures import Det3DDataSample
 from mmengine.model import BaseModel
 from mmengine.structures import PixelData
 
+from ...engine import NonFiniteLossGuardMixin
 from ...structures import check_intrinsics
 
 SampleList = List[Det3DDataSample]
 
 
 @MODELS.register_module()
-class BEVSegmentor(BaseModel):
+class BEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
     """Predicts a ``C x Z x X`` multi-label BEV map from one image and its intrinsics.
 
     Every part is built from config; the 64 x 98 x 100 BEV feature is exposed through

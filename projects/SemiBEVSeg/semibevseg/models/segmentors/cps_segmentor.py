@@ -7,6 +7,7 @@ from mmdet3d.registry import MODELS
 from mmdet3d.structures import Det3DDataSample
 from mmengine.model import BaseModel
 
+from ...engine import NonFiniteLossGuardMixin
 from .bev_segmentor import BEVSegmentor
 from .semi_bev_segmentor import SemiBEVSegmentor
 
@@ -29,7 +30,7 @@ def forked_random_stream(seed: int, device: torch.device) -> Iterator[None]:
 
 
 @MODELS.register_module()
-class CPSSegmentor(BaseModel):
+class CPSSegmentor(NonFiniteLossGuardMixin, BaseModel):
     """Two ``BEVSegmentor`` s of one config, independently initialised (Chen et al., CVPR 2021).
 
     One training step on a batch mixing labeled and unlabeled samples (metainfo ``is_labeled``): both

@@ -7,6 +7,7 @@ from mmdet3d.structures import Det3DDataSample
 from mmengine.model import BaseModel
 from torch import nn
 
+from ...engine import NonFiniteLossGuardMixin
 from ..perturbations import BasePerturbation
 from .bev_segmentor import BEVSegmentor
 
@@ -15,7 +16,7 @@ _BRANCHES = ('teacher', 'student')
 
 
 @MODELS.register_module()
-class SemiBEVSegmentor(BaseModel):
+class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
     """A student trained by gradient descent and a teacher that is its EMA, both ``BEVSegmentor`` s.
 
     One training step on a batch mixing labeled and unlabeled samples (metainfo ``is_labeled``):
