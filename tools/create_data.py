@@ -6,6 +6,11 @@ Examples:
         --out-dir data/synthetic-nuscenes
     python tools/create_data.py nuscenes --root-path data/nuscenes --version v1.0-trainval \
         --out-dir data/nuscenes --workers 8
+
+nuscenes writes <out-dir>/bev_labels/<sample_data token>.png and <out-dir>/semibevseg_infos_{train,val}.json
+for the scenes of <root-path>/semibevseg_split.json if present, else PON's split; paths in the info files are
+relative to --root-path, so --out-dir is usually the dataroot itself. A killed run started again with the
+same arguments skips the labels already written and ends with identical output.
 """
 import argparse
 import json
@@ -17,7 +22,8 @@ sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: 
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     commands = parser.add_subparsers(dest='command', required=True)
 
     synthetic = commands.add_parser('synthetic', help='generate the synthetic nuScenes-format world')
@@ -59,6 +65,9 @@ def create_nuscenes(args: argparse.Namespace) -> None:
     for split, counts in summary['splits'].items():
         print(f'{split}: {counts["images"]:,} camera images ({counts["keyframes"]:,} keyframes, '
               f'{counts["scenes"]} scenes) -> {counts["info_file"]}')
+    if not any(counts['images'] for counts in summary['splits'].values()):
+        print(f'warning: no scene of the split is in {args.version} (the PON split covers v1.0-trainval)',
+              file=sys.stderr)
 
 
 def main(argv=None) -> None:

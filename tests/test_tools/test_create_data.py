@@ -123,3 +123,13 @@ def test_labels_of_another_protocol_in_the_same_folder_are_refused(converted_syn
     with pytest.raises(SystemExit, match='already holds labels made with'):
         create_data.main(['nuscenes', '--root-path', root, '--version', 'v1.0-mini', '--out-dir', root,
                           '--pon-convex-fill', '--no-progress'])
+
+
+def test_synthetic_subcommand_reaches_the_generator(tmp_path) -> None:
+    # Generation itself is covered by tests/test_datasets/test_synthetic; here the arguments must arrive
+    # (a world needs two keyframes per scene: the generator's own check answers before any rendering).
+    with pytest.raises(SystemExit, match='samples_per_scene must be at least 2, got 1'):
+        create_data.main(['synthetic', '--out-dir', str(tmp_path / 'world'), '--scenes', '1',
+                          '--samples-per-scene', '1'])
+    args = create_data.parse_args(['synthetic', '--out-dir', 'x'])
+    assert (args.scenes, args.samples_per_scene, args.seed, args.version) == (None, None, 0, 'v1.0-mini')
