@@ -87,7 +87,8 @@ def time_ours(data_root: str, version: str, workers: int, protocol: str = 'exact
 def time_pon(pon_repo: str, data_root: str, version: str) -> dict:
     out_dir = tempfile.mkdtemp(prefix='pon-labels-')
     result = subprocess.run([sys.executable, '-c', PON_DRIVER, osp.abspath(pon_repo), osp.abspath(data_root),
-                             version, out_dir], capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS='1'))
+                             version, out_dir], capture_output=True, text=True,
+                            env=dict(os.environ, OMP_NUM_THREADS='1'))
     if result.returncode != 0:
         shutil.rmtree(out_dir, ignore_errors=True)
         raise RuntimeError(f"PON's script failed:\n{result.stderr[-3000:]}")

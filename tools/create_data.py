@@ -14,7 +14,6 @@ same arguments skips the labels already written and ends with identical output.
 """
 import argparse
 import json
-import os
 import os.path as osp
 import sys
 

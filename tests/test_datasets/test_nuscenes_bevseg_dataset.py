@@ -78,8 +78,8 @@ def test_missing_label_file_is_refused_at_load(tmp_path) -> None:
 
 def test_info_with_other_grid_or_classes_is_refused(tmp_path) -> None:
     items = write_samples(str(tmp_path))
-    write_info(str(tmp_path / 'coarse.json'), items, bev_grid=dict(x_min=-25.0, x_max=25.0, z_min=1.0, z_max=50.0,
-                                                                    resolution=0.5))
+    coarse_grid = dict(x_min=-25.0, x_max=25.0, z_min=1.0, z_max=50.0, resolution=0.5)
+    write_info(str(tmp_path / 'coarse.json'), items, bev_grid=coarse_grid)
     with pytest.raises(ValueError, match=r'coarse\.json has bev_grid'):
         NuScenesBEVSegDataset(ann_file='coarse.json', data_root=str(tmp_path))
     write_info(str(tmp_path / 'classes.json'), items, classes=list(BEV_CLASSES[:13]))

@@ -4,7 +4,6 @@ import os.path as osp
 import sys
 
 import cv2
-import numpy as np
 import pytest
 
 from projects.SemiBEVSeg.semibevseg.datasets import BEV_PALETTE

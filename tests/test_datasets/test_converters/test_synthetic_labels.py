@@ -19,8 +19,8 @@ from conftest import SYNTHETIC_TEST_WORLD, link_dataroot
 from nuscenes.eval.detection.utils import category_to_detection_name
 from shapely.geometry import MultiPoint
 
-from projects.SemiBEVSeg.semibevseg.datasets.converters import (BEVLabelRenderer, CameraLabelInputs, MapLayerGeometry,
-                                                                 camera_label_inputs, convert_nuscenes)
+from projects.SemiBEVSeg.semibevseg.datasets.converters import (BEVLabelRenderer, CameraLabelInputs,
+                                                                MapLayerGeometry, camera_label_inputs, convert_nuscenes)
 from projects.SemiBEVSeg.semibevseg.datasets.synthetic import SyntheticWorld, WorldConfig
 from projects.SemiBEVSeg.semibevseg.datasets.synthetic.lidar import MAX_RANGE_M
 from projects.SemiBEVSeg.semibevseg.datasets.synthetic.sensors import CAMERA_CHANNELS, LIDAR_TRANSLATION
@@ -111,8 +111,8 @@ def direct_maps(world) -> Dict[Tuple[str, str], Tuple[np.ndarray, np.ndarray]]:
         key = (item['img_path'], sampling)
         if key not in cache:
             x, z = GRID.cell_centres() if sampling == 'centre' else corner_points()
-            cache[key] = direct_labels(world, cam_to_map, world.locations[scene], keyframe_boxes(world, scene, keyframe),
-                                       x, z)
+            boxes = keyframe_boxes(world, scene, keyframe)
+            cache[key] = direct_labels(world, cam_to_map, world.locations[scene], boxes, x, z)
         return cache[key]
     return lookup
 
@@ -221,7 +221,7 @@ def converted_pon(synthetic_dataroot: str, tmp_path_factory: pytest.TempPathFact
 
 
 def test_convex_switch_over_fills_non_convex_polygons(converted_pon: str, converted_synthetic: dict, world,
-                                                     direct_maps) -> None:
+                                                      direct_maps) -> None:
     """PON's convex fill covers cells outside a non-convex polygon but inside its convex hull."""
     exact_root = converted_synthetic['data_root']
     over_fill = {'exact': 0, 'pon-convex': 0}
@@ -240,7 +240,8 @@ def test_convex_switch_over_fills_non_convex_polygons(converted_pon: str, conver
 
 def look_at_pose(target_xy: np.ndarray, direction_xy: np.ndarray, distance: float = 15.0,
                  height: float = 1.5) -> np.ndarray:
-    """4 x 4 camera -> map pose of a level camera ``distance`` m before ``target_xy``, looking along ``direction_xy``."""
+    """4 x 4 camera -> map pose of a level camera ``distance`` m before ``target_xy``, looking along
+    ``direction_xy``."""
     forward = np.array([direction_xy[0], direction_xy[1], 0.0]) / np.linalg.norm(direction_xy)
     down = np.array([0.0, 0.0, -1.0])
     right = np.cross(down, forward)  # camera x = y cross z

@@ -5,14 +5,15 @@ from .map_layers import LayerPolygons, MapLayerGeometry, map_expansion_path
 from .nuscenes_converter import (LABEL_DIR_NAME, camera_label_inputs, convert_nuscenes, info_file_path,
                                  write_png_atomic)
 from .png_writer import encode_uint16_png
-from .nuscenes_inputs import (box_bottom_footprints, check_nuscenes_dataroot, load_lidar_points, load_scene_split,
-                              quaternions_to_matrices)
+from .nuscenes_inputs import (box_bottom_footprints, check_nuscenes_dataroot, load_lidar_points,
+                              load_scene_split, quaternions_to_matrices)
 from .polygon_fill import fill_convex_pon, fill_rings_exact
 
 __all__ = [
     'LABEL_PROTOCOLS', 'BEVLabelRenderer', 'CameraLabelInputs', 'bev_plane_affine', 'field_of_view_mask',
     'OcclusionRays', 'transform_points', 'label_ratio_name', 'labeled_keyframes', 'split_labeled',
     'LayerPolygons', 'MapLayerGeometry', 'map_expansion_path', 'LABEL_DIR_NAME', 'camera_label_inputs',
-    'convert_nuscenes', 'info_file_path', 'write_png_atomic', 'encode_uint16_png', 'box_bottom_footprints', 'check_nuscenes_dataroot',
+    'convert_nuscenes', 'info_file_path', 'write_png_atomic', 'encode_uint16_png', 'box_bottom_footprints',
+    'check_nuscenes_dataroot',
     'load_lidar_points', 'load_scene_split', 'quaternions_to_matrices', 'fill_convex_pon', 'fill_rings_exact'
 ]

@@ -190,7 +190,6 @@ class BEVLabelRenderer:
         cam_to_map = np.asarray(cam_to_map, dtype=np.float64).reshape(-1, 4, 4)
         cam2img = np.asarray(cam2img, dtype=np.float64).reshape(-1, 3, 3)
         image_width = np.asarray(image_width, dtype=np.float64).reshape(-1)
-        num_cameras = len(cam_to_map)
         if inputs.location not in self.map_geometries:
             raise KeyError(f'no map geometry loaded for location {inputs.location!r}')
         geometry = self.map_geometries[inputs.location]
