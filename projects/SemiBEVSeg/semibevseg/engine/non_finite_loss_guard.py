@@ -13,9 +13,10 @@ class NonFiniteLossError(RuntimeError):
 
 
 def non_finite_terms(log_vars: Mapping[str, torch.Tensor]) -> List[str]:
-    """Names of the loss terms that hold a NaN or an Inf."""
-    return [name for name, value in log_vars.items()
-            if isinstance(value, torch.Tensor) and not bool(torch.isfinite(value).all())]
+    """Names of the loss terms that hold a NaN or an Inf; the total ``loss`` only when no term does."""
+    bad = [name for name, value in log_vars.items()
+           if isinstance(value, torch.Tensor) and not bool(torch.isfinite(value).all())]
+    return [name for name in bad if name != 'loss'] or bad
 
 
 class NonFiniteLossGuardMixin:
@@ -53,10 +54,12 @@ class NonFiniteLossGuardMixin:
         if self.non_finite_loss == 'stop':
             raise NonFiniteLossError(
                 f'{message}: training stopped before the optimizer step, so the weights, the teacher and '
-                f'the checkpoints written so far are unchanged (set non_finite_loss="skip" to skip such steps)')
+                f'the checkpoints written so far are unchanged (--cfg-options default_hooks.non_finite_loss.policy=skip '
+                f'skips such steps)')
         skipped = message_hub.get_info('skipped_non_finite_steps', 0) + 1
         message_hub.update_info('skipped_non_finite_steps', skipped)
         print_log(f'{message}: step skipped ({skipped} so far)', logger='current', level=30)
-        finite = {name: value for name, value in log_vars.items() if name not in bad_terms}
+        finite = {name: value for name, value in log_vars.items()
+                  if isinstance(value, torch.Tensor) and bool(torch.isfinite(value).all())}
         finite['skipped_non_finite_steps'] = torch.tensor(float(skipped))
         return finite
