@@ -6,6 +6,7 @@ import pytest
 import torch
 from mmdet3d.registry import MODELS
 from mmdet3d.utils import register_all_modules
+from mmengine.runner import load_checkpoint
 from test_semi_bev_segmentor import make_batch, record_calls, semi_cfg, tiny_segmentor_cfg
 
 import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
@@ -117,3 +118,14 @@ def test_supervised_losses_and_prediction_follow_semi_test_cfg(model) -> None:
         torch.testing.assert_close(losses['sup_2_loss_dice'], model.network_2(**labeled, mode='loss')['loss_dice'])
     with pytest.raises(ValueError, match='predict_on'):
         build(semi_test_cfg=dict(predict_on='teacher'))
+
+
+def test_a_cps_checkpoint_reloads_and_a_single_network_one_is_refused(model, tmp_path) -> None:
+    torch.save(dict(state_dict=model.state_dict()), tmp_path / 'cps.pth')
+    reloaded = build(seed=3)
+    load_checkpoint(reloaded, str(tmp_path / 'cps.pth'), strict=True)
+    for key, value in model.state_dict().items():
+        torch.testing.assert_close(reloaded.state_dict()[key], value)
+    torch.save(dict(state_dict=model.network_1.state_dict()), tmp_path / 'sup.pth')
+    with pytest.raises(ValueError, match='holds one network'):
+        load_checkpoint(reloaded, str(tmp_path / 'sup.pth'))

@@ -49,8 +49,8 @@ class CPSSegmentor(NonFiniteLossGuardMixin, BaseModel):
     from the run's seed (``torch.initial_seed() + 1``), which leaves the global stream untouched. Both are
     trained the same way, so neither is expected to be better.
 
-    A supervised checkpoint is not copied into both networks: identical networks would give CPS nothing
-    to exchange.
+    A supervised ``BEVSegmentor`` checkpoint is refused with a clear error rather than copied into both
+    networks: identical networks would give CPS nothing to exchange.
 
     Args:
         segmentor: ``BEVSegmentor`` config, built twice.
@@ -123,3 +123,15 @@ class CPSSegmentor(NonFiniteLossGuardMixin, BaseModel):
             losses['loss_cps_1'] = self.pseudo_label_loss(logits[0][num_labeled:], probs[1])
             losses['loss_cps_2'] = self.pseudo_label_loss(logits[1][num_labeled:], probs[0])
         return losses
+
+    def _load_from_state_dict(self, state_dict: dict, prefix: str, local_metadata: dict, strict: bool,
+                              missing_keys: List[str], unexpected_keys: List[str], error_msgs: List[str]) -> None:
+        """Refuse a single-network checkpoint (keys under ``prefix`` without ``network_1.`` / ``network_2.``)."""
+        own = [key[len(prefix):] for key in state_dict if key.startswith(prefix)]
+        if own and not any(key.startswith(f'{name}.') for key in own for name in _NETWORKS):
+            raise ValueError(f'CPSSegmentor: the checkpoint holds one network (e.g. key {own[0]!r}, no '
+                             "'network_1.' / 'network_2.' prefix); CPS trains two independently initialised "
+                             'networks, so it does not warm-start both from the same weights. Train CPS without '
+                             'load_from, or load a CPSSegmentor checkpoint')
+        super()._load_from_state_dict(state_dict, prefix, local_metadata, strict, missing_keys, unexpected_keys,
+                                      error_msgs)
