@@ -133,3 +133,17 @@ def test_synthetic_subcommand_reaches_the_generator(tmp_path) -> None:
                           '--samples-per-scene', '1'])
     args = create_data.parse_args(['synthetic', '--out-dir', 'x'])
     assert (args.scenes, args.samples_per_scene, args.seed, args.version) == (None, None, 0, 'v1.0-mini')
+
+
+def test_outdated_map_expansion_is_named(synthetic_dataroot: str, tmp_path) -> None:
+    import json
+    expansion = first_file(synthetic_dataroot, 'maps/expansion', '.json')
+    root = broken_root(synthetic_dataroot, str(tmp_path / 'root'), expansion)
+    with open(osp.join(synthetic_dataroot, expansion)) as stream:
+        content = json.load(stream)
+    content['version'] = '1.0'
+    with open(osp.join(root, expansion), 'w') as stream:
+        json.dump(content, stream)
+    with pytest.raises(SystemExit, match=f'map expansion file {osp.join(root, expansion)} could not be loaded'):
+        create_data.main(['nuscenes', '--root-path', root, '--version', 'v1.0-mini', '--out-dir', root,
+                          '--no-progress'])

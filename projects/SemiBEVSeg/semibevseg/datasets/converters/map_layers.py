@@ -134,4 +134,8 @@ class MapLayerGeometry:
         if not osp.isfile(path):
             raise FileNotFoundError(f'map expansion file not found: {path} (needed for location {location!r}; '
                                     f'download the nuScenes map expansion v1.3)')
-        return cls.from_nusc_map(NuScenesMap(dataroot=dataroot, map_name=location), protocol)
+        try:
+            nusc_map = NuScenesMap(dataroot=dataroot, map_name=location)
+        except Exception as error:  # the devkit raises bare Exceptions (e.g. for map versions < 1.3)
+            raise ValueError(f'map expansion file {path} could not be loaded: {error}') from error
+        return cls.from_nusc_map(nusc_map, protocol)

@@ -35,11 +35,15 @@ def check_nuscenes_dataroot(dataroot: str, version: str) -> None:
         path = osp.join(table_root, f'{table}.json')
         if not osp.isfile(path):
             raise FileNotFoundError(f'nuScenes table missing: {path}')
-    with open(osp.join(table_root, 'map.json')) as stream:
-        for record in json.load(stream):
-            path = osp.join(dataroot, record['filename'])
-            if not osp.isfile(path):
-                raise FileNotFoundError(f'map mask missing: {path} (named by {table_root}/map.json)')
+    try:
+        with open(osp.join(table_root, 'map.json')) as stream:
+            map_records = json.load(stream)
+    except json.JSONDecodeError as error:
+        raise ValueError(f'nuScenes table {osp.join(table_root, "map.json")} is not valid JSON: {error}') from error
+    for record in map_records:
+        path = osp.join(dataroot, record['filename'])
+        if not osp.isfile(path):
+            raise FileNotFoundError(f'map mask missing: {path} (named by {table_root}/map.json)')
 
 
 def load_scene_split(dataroot: str) -> Tuple[Dict[str, List[str]], str]:
