@@ -49,7 +49,8 @@ train_dataloader = dict(
     persistent_workers=True,
     sampler=dict(type='mmdet.MultiSourceSampler', batch_size=batch_size, source_ratio=[1, 1]),
     # The info files' metainfo differ in their subset name only.
-    dataset=dict(type='ConcatDataset', datasets=[labeled_dataset, unlabeled_dataset], ignore_keys=['subset']))
+    dataset=dict(type='LabeledUnlabeledDataset', datasets=[labeled_dataset, unlabeled_dataset],
+                 ignore_keys=['subset']))
 
 segmentor = _base_.model
 model = dict(

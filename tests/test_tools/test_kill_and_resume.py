@@ -24,13 +24,15 @@ def run_training(config: str, work_dir: str, *extra: str) -> None:
 
 
 def kill_after_first_checkpoint(config: str, work_dir: str) -> None:
-    process = subprocess.Popen(train_command(config, work_dir), cwd=REPO_ROOT, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.DEVNULL, start_new_session=True)
+    log_path = f'{work_dir}.log'
+    with open(log_path, 'w') as log:
+        process = subprocess.Popen(train_command(config, work_dir), cwd=REPO_ROOT, stdout=log,
+                                   stderr=subprocess.STDOUT, start_new_session=True)
     # mmengine writes `last_checkpoint` after the checkpoint file is complete.
     marker = os.path.join(work_dir, 'last_checkpoint')
     deadline = time.time() + 900
     while not (os.path.isfile(marker) and open(marker).read().strip().endswith('iter_1.pth')):
-        assert process.poll() is None, 'training ended before its first checkpoint'
+        assert process.poll() is None, open(log_path).read()[-4000:]
         assert time.time() < deadline, 'no checkpoint within 15 minutes'
         time.sleep(0.2)
     os.killpg(process.pid, signal.SIGKILL)

@@ -1,10 +1,12 @@
 """Monocular BEV segmentation samples (one camera image + its BEV label) from converted nuScenes infos."""
 import json
+import logging
 import os.path as osp
 from typing import Any, Dict, List, Optional
 
 import numpy as np
 from mmengine.dataset import BaseDataset
+from mmengine.logging import print_log
 from mmdet3d.registry import DATASETS
 
 from ..structures import BEV_CLASSES, BEVGrid
@@ -32,6 +34,10 @@ class NuScenesBEVSegDataset(BaseDataset):
         bev_grid: ``BEVGrid`` keyword arguments the labels must have been rendered on.
         check_label_files: Check at load time that every label file exists (one ``stat`` each).
         data_prefix: Optional sub-folders ``img`` / ``label`` joined between data_root and paths.
+        skip_unreadable: During training, replace a sample whose image or label cannot be read by another
+            one (mmengine's refetch) instead of stopping, and log each skip with the running count. Off by
+            default: a broken file stops the run with its name. Never applies in ``test_mode``, where every
+            sample must be evaluated.
         **kwargs: Passed to :class:`mmengine.dataset.BaseDataset` (pipeline, test_mode, indices, ...).
     """
 
@@ -44,8 +50,11 @@ class NuScenesBEVSegDataset(BaseDataset):
                  bev_grid: Optional[Dict[str, float]] = None,
                  check_label_files: bool = True,
                  data_prefix: Optional[Dict[str, str]] = None,
+                 skip_unreadable: bool = False,
                  **kwargs: Any) -> None:
         self.with_label = with_label
+        self.skip_unreadable = skip_unreadable
+        self.num_skipped = 0
         self.bev_grid = BEVGrid(**(bev_grid or {}))
         self.check_label_files = check_label_files
         super().__init__(ann_file=ann_file, data_root=data_root,
@@ -60,6 +69,8 @@ class NuScenesBEVSegDataset(BaseDataset):
             if key not in ('classes', 'palette'):
                 self._metainfo[key] = value
         data_list = [self.parse_data_info(item, index) for index, item in enumerate(info['data_list'])]
+        if not data_list:
+            raise ValueError(f'info file {self.ann_file} lists no samples (its data_list is empty)')
         if self.with_label and self.check_label_files:
             self._check_labels_on_disk(data_list, metainfo)
         return data_list
@@ -122,3 +133,15 @@ class NuScenesBEVSegDataset(BaseDataset):
             if found != expected:
                 raise ValueError(f'labels in {label_dir} ({stamp_path}: {found}) do not match info file '
                                  f'{self.ann_file} ({expected})')
+
+    def prepare_data(self, idx: int) -> Optional[dict]:
+        """Run the pipeline on sample ``idx``; with ``skip_unreadable`` an unreadable file yields ``None``."""
+        if not self.skip_unreadable or self.test_mode:
+            return super().prepare_data(idx)
+        try:
+            return super().prepare_data(idx)
+        except (OSError, ValueError) as error:
+            self.num_skipped += 1
+            print_log(f'skipped unreadable sample {idx} of {self.ann_file} ({self.num_skipped} skipped so far in '
+                      f'this data worker): {error}', logger='current', level=logging.WARNING)
+            return None
