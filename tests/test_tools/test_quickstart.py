@@ -1,0 +1,85 @@
+"""tools/quickstart.sh, the main-job command, on its minimal setting: every stage runs and the report folder
+holds the per-class IoU of both methods, the training curves, BEV panels and the metrics JSON."""
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+
+from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_quickstart(*args: str, timeout: int = 1800) -> subprocess.CompletedProcess:
+    env = dict(os.environ, QUICKSTART_PYTHON=sys.executable, OMP_NUM_THREADS='1')
+    return subprocess.run(['bash', 'tools/quickstart.sh', *args], cwd=REPO_ROOT, env=env, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_minimal_quickstart_writes_the_report(tmp_path: Path) -> None:
+    out_dir, world = tmp_path / 'quickstart', tmp_path / 'world'
+    result = run_quickstart('--tiny', '--skip-setup', '--workers', '1', '--out-dir', str(out_dir),
+                            '--data-root', str(world))
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, output[-6000:]
+
+    # Progress throughout: the seven stage headers in order, training and validation iterations.
+    stages = [int(n) for n in re.findall(r'^\[quickstart (\d)/7 \|', result.stdout, re.M)]
+    assert stages == [1, 2, 3, 4, 5, 6, 7]
+    assert 'Iter(train) [4/4]' in result.stdout and 'Iter(val)' in result.stdout
+    assert re.search(r'^\[quickstart\] finished in \d\d:\d\d', result.stdout, re.M)
+
+    report = out_dir / 'report'
+    metrics = json.loads((report / 'metrics.json').read_text())
+    assert list(metrics['runs']) == ['sup-only', 'semibevseg'] and metrics['baseline'] == 'sup-only'
+    for name, run in metrics['runs'].items():
+        iou = run['test']['IoU']
+        assert list(iou) == list(BEV_CLASSES), name
+        assert all(value is None or 0.0 <= value <= 1.0 for value in iou.values()), name
+        assert run['test']['mIoU'] is not None and 0.0 <= run['test']['mIoU'] <= 1.0
+        assert run['iterations'] == 4
+        # The report's numbers are those tools/test.py wrote for the final checkpoint.
+        written = json.loads((out_dir / name / 'test_metrics.json').read_text())
+        assert abs(written['mIoU'] - run['test']['mIoU']) < 1e-9
+    # Validation curves: the supervised model, and the method's teacher and student, every 2 iterations.
+    assert [p['iter'] for p in metrics['runs']['sup-only']['validation']['mIoU']['history']] == [2, 4]
+    semi_validation = metrics['runs']['semibevseg']['validation']
+    assert set(semi_validation) == {'teacher/mIoU', 'student/mIoU'}
+    assert [p['iter'] for p in semi_validation['teacher/mIoU']['history']] == [2, 4]
+    assert abs(metrics['mIoU_gain'] - (metrics['runs']['semibevseg']['test']['mIoU']
+                                      - metrics['runs']['sup-only']['test']['mIoU'])) < 1e-9
+
+    # The side-by-side table is printed and saved.
+    table = (report / 'iou_table.txt').read_text()
+    header = table.splitlines()[0].split()
+    assert header == ['class', 'sup-only', 'semibevseg', 'gain']
+    for class_name in BEV_CLASSES + ('mIoU', ):
+        assert any(line.split()[:1] == [class_name] for line in table.splitlines()), class_name
+    assert table.strip() in result.stdout
+
+    curves = cv2.imread(str(report / 'training_curves.png'))
+    assert curves is not None and curves.shape[1] > curves.shape[0] > 200
+    assert len(metrics['files']['panels']) == 2
+    for panel in metrics['files']['panels']:
+        image = cv2.imread(str(report / panel))
+        assert image is not None and image.shape[2] == 3
+    hook_panels = {Path(p).name for p in metrics['files']['hook_panels']}
+    assert {'sup-only_val_batch0_0_4.png', 'semibevseg_val_teacher_batch0_0_4.png',
+            'semibevseg_val_student_batch0_0_4.png'} <= hook_panels
+    # The configs that were run are kept next to the report, so the runs can be repeated.
+    assert (out_dir / 'configs' / 'sup-only.py').is_file() and (out_dir / 'configs' / 'semibevseg.py').is_file()
+
+
+def test_bad_knobs_fail_before_any_work(tmp_path: Path) -> None:
+    for args, message in ((['--iters', 'ten'], "--iters must be a whole number, got 'ten'"),
+                          (['--iters', '4', '--val-interval', '5'], '1 <= --val-interval <= --iters'),
+                          (['--scenes', '1'], '--scenes must be >= 2'),
+                          (['--frobnicate'], "unknown argument '--frobnicate'")):
+        result = run_quickstart(*args, '--skip-setup', '--out-dir', str(tmp_path / 'out'), timeout=60)
+        assert result.returncode == 2, args
+        assert message in result.stderr, (args, result.stderr)
+    assert not (tmp_path / 'out').exists()
