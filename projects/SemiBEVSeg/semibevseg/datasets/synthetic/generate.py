@@ -29,8 +29,8 @@ DEFAULT_RENDER_SCALE = 0.5
 SPLIT_FILENAME = 'semibevseg_split.json'
 TRAIN_FRACTION = 0.75
 
-# Per-process state: the world (inherited on fork or rebuilt by the initializer), where to write, and the
-# camera rays of the log being rendered.
+# Per-process state: the world (built by the worker initializer), where to write, and the camera rays of
+# the log being rendered.
 _WORLD: Optional[SyntheticWorld] = None
 _OUT_DIR = ''
 _RENDER_SCALE = DEFAULT_RENDER_SCALE
@@ -76,6 +76,31 @@ def _render_keyframe(task: Tuple[int, int]) -> Tuple[Tuple[int, int], List[int],
     return (scene_index, keyframe), indices, sweep.box_points, sweep.box_rays
 
 
+def _worker_context() -> multiprocessing.context.BaseContext:
+    """How to start workers: fork only from a single-threaded process, else a fork server (or spawn).
+
+    A child forked from a process with other threads (OpenCV's or torch's pools, e.g. after an in-process
+    run) can inherit a lock one of them held and hang. A fork server is a fresh process that imports this
+    module once (a few seconds) and then forks workers that build the world themselves.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    if 'fork' in methods and _thread_count() == 1:
+        return multiprocessing.get_context('fork')   # workers inherit the world already built
+    if 'forkserver' in methods:
+        context = multiprocessing.get_context('forkserver')
+        context.set_forkserver_preload([__name__])
+        return context
+    return multiprocessing.get_context('spawn')
+
+
+def _thread_count() -> int:
+    """Operating-system threads of this process (0 where /proc is not available: treated as unknown)."""
+    try:
+        return len(os.listdir('/proc/self/task'))
+    except OSError:
+        return 0
+
+
 def scene_split(scene_names: List[str]) -> Dict[str, List[str]]:
     """First ``TRAIN_FRACTION`` of the scenes for training, the rest (at least one if possible) for validation."""
     num_train = int(round(TRAIN_FRACTION * len(scene_names)))
@@ -101,6 +126,7 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
     Returns:
         Summary dict: dataroot, version, seed, locations, counts per table, split sizes and split file.
     """
+    global _WORLD
     if workers < 1:
         raise ValueError(f'workers must be at least 1, got {workers}')
     if not 0.1 <= render_scale <= 1.0:
@@ -108,9 +134,7 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
     if not version or os.sep in version:
         raise ValueError(f'version must be a plain directory name such as v1.0-mini, got {version!r}')
     config = WorldConfig(num_scenes=num_scenes, samples_per_scene=samples_per_scene, seed=seed)
-    global _WORLD
-    _WORLD = SyntheticWorld(config)
-    world = _WORLD
+    world = _WORLD = SyntheticWorld(config)   # forked workers inherit it
     os.makedirs(out_dir, exist_ok=True)
     remove_temporaries(out_dir)
     # Old tables would point at files this run rewrites: drop them, so until this run's tables are
@@ -122,13 +146,18 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
     lidar_stats: LidarStats = {}
     if workers == 1:
         _init_worker(config, out_dir, render_scale)
-        results = map(_render_keyframe, tasks)
-        for key, indices, points, rays in results:
-            lidar_stats[key] = (indices, points, rays)
+        # Single-threaded OpenCV here too: its thread pool would make later forks from this process unsafe.
+        previous_threads = cv2.getNumThreads()
+        cv2.setNumThreads(1)
+        try:
+            for key, indices, points, rays in map(_render_keyframe, tasks):
+                lidar_stats[key] = (indices, points, rays)
+        finally:
+            cv2.setNumThreads(previous_threads)
     else:
-        method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
-        context = multiprocessing.get_context(method)
-        with context.Pool(workers, initializer=_init_worker, initargs=(config, out_dir, render_scale, True)) as pool:
+        context = _worker_context()
+        with context.Pool(workers, initializer=_init_worker,
+                          initargs=(config, out_dir, render_scale, True)) as pool:
             # Keyframes of a scene go to one worker together, so it builds that log's camera rays once.
             for key, indices, points, rays in pool.imap_unordered(_render_keyframe, tasks,
                                                                   chunksize=max(1, samples_per_scene // 2)):
