@@ -1,5 +1,6 @@
 """Generation is deterministic per seed (any number of workers), atomic, and refuses bad arguments."""
 import os
+import threading
 from pathlib import Path
 from typing import Dict
 
@@ -24,6 +25,18 @@ def test_same_arguments_give_byte_identical_worlds_with_any_worker_count(tmp_pat
     assert not [name for name in first if '.tmp-' in name or '.old-' in name]
     assert summary['counts']['sample'] == 2 and summary['counts']['sample_data'] == 14
     assert summary['split'] == dict(train=1, val=0)
+
+    # A process with other threads must not fork its workers (an inherited lock can hang them): the
+    # workers then come from a fork server, with the same result.
+    release = threading.Event()
+    helper = threading.Thread(target=release.wait)
+    helper.start()
+    try:
+        generate_synthetic_world(str(tmp_path / 'd'), workers=2, **arguments)
+    finally:
+        release.set()
+        helper.join()
+    assert _files(tmp_path / 'd') == first
 
     generate_synthetic_world(str(tmp_path / 'c'), workers=1, num_scenes=1, samples_per_scene=2, seed=4)
     other = _files(tmp_path / 'c')
