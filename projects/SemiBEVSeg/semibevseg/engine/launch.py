@@ -11,8 +11,8 @@ def configure_launch(cfg: Config, config_path: str, launcher: str, work_dir: Opt
     """Set ``cfg.launcher`` and ``cfg.work_dir``; start a gloo process group on CPU-only machines.
 
     mmengine's PyTorch launcher calls ``torch.cuda.set_device`` unconditionally, which a CPU build of torch
-    lacks; starting the gloo group here first makes the Runner reuse it, so ``tools/dist_train.sh CONFIG 2``
-    runs on a laptop or a CPU CI machine as it does on GPUs.
+    lacks; starting the gloo group here first makes the Runner reuse it, and a CPU model wrapper replaces
+    the GPU one, so ``tools/dist_train.sh CONFIG 2`` runs on a laptop or a CPU CI machine as on GPUs.
 
     Args:
         cfg: Loaded config, modified in place.
@@ -29,3 +29,8 @@ def configure_launch(cfg: Config, config_path: str, launcher: str, work_dir: Opt
         cfg.env_cfg.setdefault('dist_cfg', {})['backend'] = 'gloo'
         if not torch_dist.is_initialized():
             torch_dist.init_process_group(backend='gloo')
+        if cfg.get('model_wrapper_cfg') is None:
+            # mmengine's default wrapper passes device_ids=[LOCAL_RANK], which DDP refuses for CPU modules.
+            cfg.model_wrapper_cfg = dict(type='MMDistributedDataParallel', broadcast_buffers=False,
+                                         find_unused_parameters=cfg.get('find_unused_parameters', False),
+                                         device_ids=None)
