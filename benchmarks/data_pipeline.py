@@ -24,7 +24,7 @@ import os.path as osp
 import platform
 import sys
 import time
-from typing import List
+from typing import List, Tuple
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
 
@@ -74,14 +74,17 @@ def pipeline_for_mode(pipeline: list, mode: str, config: str) -> list:
     return pipeline
 
 
-def time_samples(dataset, samples: int, warmup: int) -> float:
-    """Samples per second of ``dataset[i]`` over ``samples`` consecutive indices after ``warmup``."""
+def time_samples(dataset, samples: int, warmup: int) -> Tuple[float, float]:
+    """Samples per wall-clock second and per CPU second of ``dataset[i]`` over ``samples`` indices.
+
+    The CPU-second figure counts this process's own CPU time, so it stays comparable on a shared machine.
+    """
     for index in range(warmup):
         dataset[index % len(dataset)]
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     for index in range(warmup, warmup + samples):
         dataset[index % len(dataset)]
-    return samples / (time.perf_counter() - start)
+    return samples / (time.perf_counter() - start), samples / (time.process_time() - cpu_start)
 
 
 def main() -> None:
@@ -101,22 +104,24 @@ def main() -> None:
         raise ValueError(f'{args.config}: expected a ConcatDataset of [labeled, unlabeled] training datasets')
     dataset_cfg = copy.deepcopy(datasets[0 if args.subset == 'labeled' else 1])
     dataset_cfg['data_root'] = args.data_root
-    results = {}
+    results, cpu_results = {}, {}
     for mode in args.modes:
         np.random.seed(args.seed)
         mode_cfg = dict(dataset_cfg, pipeline=pipeline_for_mode(dataset_cfg['pipeline'], mode, args.config))
         dataset = DATASETS.build(mode_cfg)
-        results[mode] = time_samples(dataset, args.samples, args.warmup)
+        results[mode], cpu_results[mode] = time_samples(dataset, args.samples, args.warmup)
     report = dict(
         benchmark='data_pipeline', config=args.config, data_root=args.data_root, subset=args.subset,
         samples=args.samples, input_size=list(cfg.get('input_size', ())),
-        cpu=platform.processor() or platform.machine(), samples_per_s_per_worker=results)
-    if 'off' in results and 'on' in results:
-        report['on_over_off'] = results['on'] / results['off']
-    if 'full-res-every' in results:
-        for mode in ('config', 'on'):
-            if mode in results:
-                report[f'{mode}_over_full_res_every'] = results[mode] / results['full-res-every']
+        cpu=platform.processor() or platform.machine(), samples_per_s_per_worker=results,
+        samples_per_cpu_s_per_worker=cpu_results)
+    for name, figures in (('', results), ('cpu_', cpu_results)):
+        if 'off' in figures and 'on' in figures:
+            report[f'{name}on_over_off'] = figures['on'] / figures['off']
+        if 'full-res-every' in figures:
+            for mode in ('config', 'on'):
+                if mode in figures:
+                    report[f'{name}{mode}_over_full_res_every'] = figures[mode] / figures['full-res-every']
     text = json.dumps(report, indent=2)
     print(text)
     if args.out:
