@@ -11,11 +11,11 @@
 #   --data-root DIR          QUICKSTART_DATA_ROOT         data/synthetic-nuscenes
 #   --scenes N               QUICKSTART_SCENES            8     synthetic scenes (3/4 train, 1/4 val)
 #   --samples-per-scene N    QUICKSTART_SAMPLES_PER_SCENE 20    keyframes per scene (x 6 cameras)
-#   --iters N                QUICKSTART_ITERS             see below; both runs train N iterations
-#   --val-interval N         QUICKSTART_VAL_INTERVAL      validation (teacher + student) every N iterations
-#   --val-samples N          QUICKSTART_VAL_SAMPLES       48    validation images (spread over the val scenes;
+#   --iters N                QUICKSTART_ITERS             60    training iterations of each run
+#   --val-interval N         QUICKSTART_VAL_INTERVAL      30    validation (teacher + student) every N iterations
+#   --val-samples N          QUICKSTART_VAL_SAMPLES       24    validation images (spread over the val scenes;
 #                                                               0: all of them)
-#   --workers N              QUICKSTART_WORKERS           2     data generation / loading processes
+#   --workers N              QUICKSTART_WORKERS           2     processes generating the world and labels
 #   --panels N               QUICKSTART_PANELS            4     comparison panels in the report
 #   --skip-setup             QUICKSTART_SKIP_SETUP=1            use QUICKSTART_PYTHON (default .venv/bin/python)
 #                                                               without running tools/setup_env.sh
@@ -31,10 +31,10 @@ OUT_DIR="${QUICKSTART_OUT_DIR:-work_dirs/quickstart}"
 DATA_ROOT="${QUICKSTART_DATA_ROOT:-data/synthetic-nuscenes}"
 SCENES="${QUICKSTART_SCENES:-8}"
 SAMPLES_PER_SCENE="${QUICKSTART_SAMPLES_PER_SCENE:-20}"
-ITERS="${QUICKSTART_ITERS:-150}"
-VAL_INTERVAL="${QUICKSTART_VAL_INTERVAL:-50}"
+ITERS="${QUICKSTART_ITERS:-60}"
+VAL_INTERVAL="${QUICKSTART_VAL_INTERVAL:-30}"
 WORKERS="${QUICKSTART_WORKERS:-2}"
-VAL_SAMPLES="${QUICKSTART_VAL_SAMPLES:-48}"
+VAL_SAMPLES="${QUICKSTART_VAL_SAMPLES:-24}"
 PANELS="${QUICKSTART_PANELS:-4}"
 SKIP_SETUP="${QUICKSTART_SKIP_SETUP:-0}"
 PYTHON="${QUICKSTART_PYTHON:-$ROOT/.venv/bin/python}"
@@ -122,10 +122,11 @@ stage 3 "BEV labels, info files and the ${LABEL_RATIO} label split"
     --workers "$WORKERS" --no-progress | sed 's/^/    /'
 "$PYTHON" tools/misc/split_labeled.py "$DATA_ROOT/semibevseg_infos_train.json" --ratios "$LABEL_RATIO" | sed 's/^/    /'
 
-# One shortened config per run, written next to its outputs (the run can be repeated from it).
+# One shortened config per run, written next to its outputs (the run can be repeated from it). One loader
+# worker: a 400 x 300 sample loads in a few ms against seconds per CPU step, and spare cores go to torch.
 derive() {
     "$PYTHON" tools/misc/quickstart_config.py "$1" "$2" --data-root "$DATA_ROOT" --max-iters "$ITERS" \
-        --val-interval "$VAL_INTERVAL" --num-workers "$WORKERS" --val-samples "$VAL_SAMPLES" "${@:3}" \
+        --val-interval "$VAL_INTERVAL" --num-workers 1 --val-samples "$VAL_SAMPLES" "${@:3}" \
         | sed 's/^/    /'
 }
 train_run() {  # name, config
