@@ -5,6 +5,10 @@ fresh temporary folders and times the label loop (rendering + PNG writing; table
 checks are reported separately as ``setup_s``). Each configuration runs ``--repeats`` times, interleaved,
 and the best run counts (the machine may be shared).
 
+``--densify M`` first writes a linked copy of the dataroot whose map polygons have a vertex at least every
+``M`` metres along their edges (same shapes; real nuScenes maps are sampled far more finely than the
+synthetic world's), to show how both converters scale with map detail.
+
 With ``--pon-repo`` it also times PON's single-process ``scripts/make_nuscenes_labels.py`` (a local copy
 of tom-roddick/mono-semantic-maps with its rot patched: ``np.bool``, Shapely 2 ``STRtree.query``
 indices and multi-part iteration, ``collections.Iterable``, Pillow mode-'I' PNGs; ``yacs`` importable)
@@ -67,8 +71,44 @@ def parse_args(argv: List[str] = None) -> argparse.Namespace:
     parser.add_argument('--workers', type=int, default=os.cpu_count(), help='"all workers" (default: CPU count)')
     parser.add_argument('--repeats', type=int, default=3)
     parser.add_argument('--pon-repo', help="PON's repository (patched copy) to time side by side")
+    parser.add_argument('--densify', type=float, help='subdivide map polygon edges to at most this many metres')
     parser.add_argument('--out', help='also write the JSON here')
     return parser.parse_args(argv)
+
+
+def densified_dataroot(data_root: str, spacing: float) -> str:
+    """A temporary dataroot linking to ``data_root`` with every map polygon edge subdivided to <= ``spacing`` m."""
+    root = tempfile.mkdtemp(prefix='densified-dataroot-')
+    for name in os.listdir(data_root):
+        if name != 'maps':
+            os.symlink(osp.abspath(osp.join(data_root, name)), osp.join(root, name))
+    shutil.copytree(osp.join(data_root, 'maps'), osp.join(root, 'maps'))
+    for path in glob.glob(osp.join(root, 'maps', 'expansion', '*.json')):
+        with open(path) as stream:
+            expansion = json.load(stream)
+        nodes = {node['token']: (node['x'], node['y']) for node in expansion['node']}
+
+        def densify(tokens: List[str]) -> List[str]:
+            result = []
+            for first, second in zip(tokens, tokens[1:] + tokens[:1]):
+                result.append(first)
+                start, end = np.array(nodes[first]), np.array(nodes[second])
+                steps = int(np.ceil(np.linalg.norm(end - start) / spacing))
+                for step in range(1, steps):
+                    token = f'{first}-{second}-{step}'
+                    x, y = start + (end - start) * step / steps
+                    nodes[token] = (float(x), float(y))
+                    expansion['node'].append(dict(token=token, x=float(x), y=float(y)))
+                    result.append(token)
+            return result
+
+        for polygon in expansion['polygon']:
+            polygon['exterior_node_tokens'] = densify(polygon['exterior_node_tokens'])
+            for hole in polygon['holes']:
+                hole['node_tokens'] = densify(hole['node_tokens'])
+        with open(path, 'w') as stream:
+            json.dump(expansion, stream)
+    return root
 
 
 def time_ours(data_root: str, version: str, workers: int, protocol: str = 'exact') -> dict:
@@ -132,6 +172,9 @@ def main(argv: List[str] = None) -> None:
     if args.pon_repo:
         runs['pon_single_process'] = []
     dirs, pon_dir = [], None
+    source_root = osp.abspath(args.data_root)
+    data_root = densified_dataroot(args.data_root, args.densify) if args.densify else args.data_root
+    args.data_root = data_root
     try:
         for _ in range(args.repeats):
             for name, workers in configs.items():
@@ -143,7 +186,8 @@ def main(argv: List[str] = None) -> None:
                 pon_dir = run.pop('out_dir')
                 dirs.append(pon_dir)
                 runs['pon_single_process'].append(run)
-        report = dict(benchmark='label_conversion', data_root=osp.abspath(args.data_root), version=args.version,
+        report = dict(benchmark='label_conversion', data_root=source_root, version=args.version,
+                      densify_m=args.densify,
                       repeats=args.repeats, cpu_count=os.cpu_count(), platform=platform.platform(),
                       python=platform.python_version(), numpy=np.__version__,
                       results={name: best(name_runs) for name, name_runs in runs.items()})
@@ -158,7 +202,7 @@ def main(argv: List[str] = None) -> None:
             dirs.append(convex['out_dir'])
             report['pon_convex_vs_pon'] = mismatched_cells(convex['out_dir'], pon_dir)
     finally:
-        for directory in dirs:
+        for directory in dirs + ([data_root] if args.densify else []):
             shutil.rmtree(directory, ignore_errors=True)
     text = json.dumps(report, indent=2)
     print(text)

@@ -232,10 +232,12 @@ class BEVLabelRenderer:
         """``n x Z x X`` packed exact labels (bit 14 so far: boxes of unmapped categories)."""
         num_cameras = len(cam_to_map)
         corners = self._bev_regions(cam_to_map).reshape(-1, 2)
-        region = box(*corners.min(axis=0), *corners.max(axis=0))
+        # Map polygons clipped to the cameras' area (with a margin): a polygon's winding number inside
+        # the rectangle is unchanged, and large, finely sampled map polygons shrink to their local part.
+        bounds = np.r_[corners.min(axis=0) - 1.0, corners.max(axis=0) + 1.0]
         vertices, lengths, holes, channels = [], [], [], []
         for channel, layer in enumerate(geometry.layers):
-            layer_vertices, layer_lengths, layer_holes = layer.rings_of(layer.query(region))
+            layer_vertices, layer_lengths, layer_holes = layer.clipped_rings(bounds)
             vertices.append(layer_vertices)
             lengths.append(layer_lengths)
             holes.append(layer_holes)

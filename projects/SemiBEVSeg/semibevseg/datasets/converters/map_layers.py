@@ -5,7 +5,7 @@ from typing import List, Tuple
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon
+from shapely.geometry import Polygon, box
 from shapely.strtree import STRtree
 
 from ...structures import MAP_LAYERS
@@ -20,63 +20,51 @@ def map_expansion_path(dataroot: str, location: str) -> str:
 
 @dataclass
 class LayerPolygons:
-    """Polygons of one layer in the map frame (metres), for both fill protocols.
+    """Polygons of one layer in the map frame (metres), with a spatial index.
 
     Attributes:
-        polygons: Shapely polygons in record order (what ``STRtree`` indexes).
-        vertices: ``N x 2`` map-frame vertices of all rings, polygon after polygon, exterior first.
-        ring_lengths: ``K`` vertices per ring.
-        ring_is_hole: ``K`` whether a ring is a hole.
-        polygon_rings: ``P x 2`` ``[first ring, end ring)`` of each polygon.
-        polygon_vertices: ``P x 2`` ``[first vertex, end vertex)`` of each polygon.
+        polygons: Shapely polygons in record order.
         tree: ``STRtree`` over ``polygons``.
     """
 
     polygons: List[Polygon]
-    vertices: np.ndarray
-    ring_lengths: np.ndarray
-    ring_is_hole: np.ndarray
-    polygon_rings: np.ndarray
-    polygon_vertices: np.ndarray
     tree: STRtree
 
     @classmethod
     def from_polygons(cls, polygons: List[Polygon]) -> 'LayerPolygons':
-        vertices, ring_lengths, ring_is_hole, polygon_rings, polygon_vertices = [], [], [], [], []
-        num_rings = num_vertices = 0
-        for polygon in polygons:
-            rings = [np.asarray(polygon.exterior.coords)[:-1]]
-            rings += [np.asarray(interior.coords)[:-1] for interior in polygon.interiors]
-            start_ring, start_vertex = num_rings, num_vertices
-            for index, ring in enumerate(rings):
-                vertices.append(ring.reshape(-1, 2))
-                ring_lengths.append(len(ring))
-                ring_is_hole.append(index > 0)
-                num_rings += 1
-                num_vertices += len(ring)
-            polygon_rings.append((start_ring, num_rings))
-            polygon_vertices.append((start_vertex, num_vertices))
-        return cls(
-            polygons=list(polygons),
-            vertices=np.concatenate(vertices, axis=0) if vertices else np.zeros((0, 2)),
-            ring_lengths=np.asarray(ring_lengths, dtype=np.int64),
-            ring_is_hole=np.asarray(ring_is_hole, dtype=bool),
-            polygon_rings=np.asarray(polygon_rings, dtype=np.int64).reshape(-1, 2),
-            polygon_vertices=np.asarray(polygon_vertices, dtype=np.int64).reshape(-1, 2),
-            tree=STRtree(polygons))
+        return cls(polygons=list(polygons), tree=STRtree(polygons))
 
     def query(self, region: Polygon) -> np.ndarray:
         """Indices (ascending, i.e. record order) of polygons whose bounding box meets ``region``'s."""
         return np.sort(self.tree.query(region))
 
-    def rings_of(self, polygon_indices: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(vertices N x 2, ring_lengths K, ring_is_hole K)`` of the selected polygons."""
-        if len(polygon_indices) == 0:
-            return np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
-        ring_slices = [np.arange(*self.polygon_rings[i]) for i in polygon_indices]
-        vertex_slices = [np.arange(*self.polygon_vertices[i]) for i in polygon_indices]
-        rings = np.concatenate(ring_slices)
-        return (self.vertices[np.concatenate(vertex_slices)], self.ring_lengths[rings], self.ring_is_hole[rings])
+    def clipped_rings(self, bounds: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rings of the layer's polygons clipped to a rectangle, as flat arrays (all vectorised in GEOS).
+
+        Args:
+            bounds: ``(x_min, y_min, x_max, y_max)`` in the map frame.
+
+        Returns:
+            ``(vertices N x 2, ring_lengths K, ring_is_hole K)``; a ring's closing vertex is dropped.
+        """
+        candidates = self.tree.query(box(*bounds))
+        empty = np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
+        if len(candidates) == 0:
+            return empty
+        clipped = shapely.clip_by_rect(self.tree.geometries.take(np.sort(candidates)), *bounds)
+        parts = shapely.get_parts(clipped)
+        parts = parts[(shapely.get_type_id(parts) == 3) & ~shapely.is_empty(parts)]  # polygons only
+        if len(parts) == 0:
+            return empty
+        rings, part_of_ring = shapely.get_rings(parts, return_index=True)  # exterior first, then holes
+        is_hole = np.ones(len(rings), dtype=bool)
+        is_hole[np.r_[0, np.flatnonzero(np.diff(part_of_ring)) + 1]] = False
+        coordinates, ring_of_vertex = shapely.get_coordinates(rings, return_index=True)
+        lengths = np.bincount(ring_of_vertex, minlength=len(rings))
+        closing = np.cumsum(lengths) - 1
+        keep = np.ones(len(coordinates), dtype=bool)
+        keep[closing] = False
+        return coordinates[keep], lengths - 1, is_hole
 
 
 def _layer_records_polygons(nusc_map, layer: str) -> List[Polygon]:
