@@ -1,10 +1,35 @@
 """Launcher and work-dir set-up shared by tools/train.py and tools/test.py."""
+import argparse
+import os
 import os.path as osp
+import sys
 from typing import Optional
 
 import torch
 import torch.distributed as torch_dist
-from mmengine.config import Config
+from mmengine.config import Config, DictAction
+
+from .config_loading import load_config
+
+
+def add_launch_arguments(parser: argparse.ArgumentParser, cfg_options_example: str) -> None:
+    """The arguments tools/train.py and tools/test.py share: work dir, config overrides, launcher."""
+    parser.add_argument('--work-dir', help='directory for logs and checkpoints')
+    parser.add_argument('--cfg-options', nargs='+', action=DictAction,
+                        help=f'override config entries, e.g. {cfg_options_example}')
+    parser.add_argument('--launcher', choices=['none', 'pytorch', 'slurm', 'mpi'], default='none')
+    parser.add_argument('--local_rank', '--local-rank', type=int, default=0)
+
+
+def load_tool_config(args: argparse.Namespace) -> Config:
+    """Load ``args.config`` with ``args.cfg_options`` and set up the launch; exit with a named error."""
+    os.environ.setdefault('LOCAL_RANK', str(args.local_rank))
+    try:
+        cfg = load_config(args.config, args.cfg_options)
+    except (FileNotFoundError, KeyError, ValueError) as error:
+        sys.exit(f'error: {error.args[0]}')
+    configure_launch(cfg, args.config, args.launcher, args.work_dir)
+    return cfg
 
 
 def configure_launch(cfg: Config, config_path: str, launcher: str, work_dir: Optional[str]) -> None:
