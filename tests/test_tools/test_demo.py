@@ -162,3 +162,16 @@ def test_calibration_file_formats(tmp_path) -> None:
         read_calibration(str(tmp_path / 'bad.txt'))
     with pytest.raises(DemoInputError, match='calibration file not found'):
         read_calibration(str(tmp_path / 'none.json'))
+
+
+def test_semi_supervised_checkpoint_predicts_with_either_branch(checkpoints, val_item, tmp_path) -> None:
+    camera = ['--intrinsics', '1266', '1266', '800', '450']
+    for branch in ('teacher', 'student'):
+        out = tmp_path / f'{branch}.png'
+        result = run_demo(val_item['image'], *camera, SEMI_CPU_CONFIG, checkpoints['semi'], '--out', str(out),
+                          '--branch', branch)
+        assert result.returncode == 0, result.stderr[-3000:]
+        assert out.is_file()
+    result = run_demo(val_item['image'], *camera, PON_CPU_CONFIG, checkpoints['pon'], '--out', str(tmp_path / 'x.png'),
+                      '--branch', 'teacher')
+    assert result.returncode != 0 and '--branch teacher needs a semi-supervised config' in result.stderr
