@@ -112,9 +112,24 @@ else
         rm -rf "$DATA_ROOT"  # a folder this script generated (it holds the stamp)
     fi
     "$PYTHON" tools/create_data.py synthetic --out-dir "$DATA_ROOT" --scenes "$SCENES" \
-        --samples-per-scene "$SAMPLES_PER_SCENE" --workers "$WORKERS" > "$OUT_DIR/create_world.log"
+        --samples-per-scene "$SAMPLES_PER_SCENE" --workers "$WORKERS" > "$OUT_DIR/create_world.log" 2>&1 &
+    world_pid=$!
+    total_images=$((SCENES * SAMPLES_PER_SCENE * 6))
+    ticks=0
+    while kill -0 "$world_pid" 2>/dev/null; do  # progress every 15 s: camera images rendered so far
+        sleep 1
+        if (( ++ticks % 15 == 0 )); then
+            rendered=$(find "$DATA_ROOT/samples" -name '*.jpg' 2>/dev/null | wc -l)
+            echo "    $rendered / $total_images camera images rendered [$(elapsed)]"
+        fi
+    done
+    if ! wait "$world_pid"; then
+        echo "quickstart.sh: error: generating the world failed; last lines of $OUT_DIR/create_world.log:" >&2
+        tail -n 20 "$OUT_DIR/create_world.log" >&2
+        exit 1
+    fi
     echo "$world_settings" > "$world_stamp"
-    echo "    done: $(grep -c . "$OUT_DIR/create_world.log") summary lines in $OUT_DIR/create_world.log"
+    echo "    done; summary in $OUT_DIR/create_world.log"
 fi
 
 stage 3 "BEV labels, info files and the ${LABEL_RATIO} label split"
