@@ -101,25 +101,25 @@ def _size(rng: np.random.Generator, category: str) -> Tuple[float, float, float]
 
 
 class _SceneBuilder:
-    """Places the objects of one scene along the ego's road and the roads crossing it."""
+    """Places the objects of one scene along the ego's road (lanes, parking strips, walkways)."""
 
-    def __init__(self, layout: WorldLayout, road: Road, rng: np.random.Generator, times: np.ndarray,
-                 traffic_side: int) -> None:
+    def __init__(self, layout: WorldLayout, road: Road, rng: np.random.Generator, times: np.ndarray) -> None:
         self.layout, self.road, self.rng, self.times = layout, road, rng, times
-        self.slots = lateral_slots(traffic_side)
         self.objects: List[SceneObject] = []
         others = [r.area(ROAD_HALF_WIDTH + 2.0) for r in layout.roads if r.name != road.name]
         self.blocked = unary_union(others + [c.polygon.buffer(1.0) for c in layout.crossings])
         self.parked: List[Polygon] = []
 
-    def _add(self, category: str, attribute: Optional[str], size: Tuple[float, float, float],
-             arc: np.ndarray, lateral: float, backwards: bool, yaw_offset: float = 0.0) -> None:
+    def add(self, category: str, attribute: Optional[str], size: Tuple[float, float, float],
+            arc: np.ndarray, lateral: float, backwards: bool, yaw_offset: float = 0.0) -> None:
+        """Add an object at arc positions ``arc`` (one per keyframe), facing along (or against) the road."""
         xy, heading = self.road.pose(arc, lateral)
         self.objects.append(SceneObject(category, attribute, size, xy,
                                         heading + (np.pi if backwards else 0.0) + yaw_offset,
                                         np.ones(len(arc), dtype=bool)))
 
-    def _arc_valid(self, arc: np.ndarray) -> np.ndarray:
+    def arc_valid(self, arc: np.ndarray) -> np.ndarray:
+        """Whether arc positions lie on the road (always on a loop; 2 m inside the ends otherwise)."""
         if self.road.closed:
             return np.ones(arc.shape, dtype=bool)
         return (arc > 2.0) & (arc < self.road.length - 2.0)
@@ -161,12 +161,12 @@ class _SceneBuilder:
                 centre = s + along_extent / 2
                 lateral = side * (ROAD_HALF_WIDTH - KERB_GAP_M - across_extent / 2)
                 footprint = self._footprint(centre, lateral, along_extent + 0.2, across_extent + 0.2)
-                if (self._arc_valid(np.array([centre]))[0] and self._straight_enough(centre)
+                if (self.arc_valid(np.array([centre]))[0] and self._straight_enough(centre)
                         and not footprint.intersects(self.blocked)
                         and not any(footprint.intersects(other) for other in self.parked)):
                     self.parked.append(footprint)
-                    self._add(category, attribute, size, np.full(len(self.times), centre), lateral,
-                              bool(self.rng.random() < 0.5) and not is_barrier, np.pi / 2 if is_barrier else 0.0)
+                    self.add(category, attribute, size, np.full(len(self.times), centre), lateral,
+                             bool(self.rng.random() < 0.5) and not is_barrier, np.pi / 2 if is_barrier else 0.0)
                 elif category in mandatory and category not in queue:
                     queue.append(category)  # blocked here: try further along
                 s += along_extent + self.rng.uniform(0.6, 2.5)
@@ -180,7 +180,7 @@ class _SceneBuilder:
             category = queue.pop(0) if queue else _choose(self.rng, choices)[0]
             size = _size(self.rng, category)
             arc = s + size[1] / 2 + speed * self.times
-            valid = self._arc_valid(arc)
+            valid = self.arc_valid(arc)
             if valid.any():
                 object_attribute = attribute
                 if category in ('vehicle.bicycle', 'vehicle.motorcycle'):
@@ -189,7 +189,7 @@ class _SceneBuilder:
                     object_attribute = 'pedestrian.moving' if speed != 0 else 'pedestrian.standing'
                 elif not category.startswith('vehicle'):
                     object_attribute = None
-                self._add(category, object_attribute, size, arc, lateral, speed < 0)
+                self.add(category, object_attribute, size, arc, lateral, speed < 0)
                 self.objects[-1].present &= valid
             s += size[1] + self.rng.uniform(*spacing)
 
@@ -224,7 +224,7 @@ def build_scene(index: int, layout: WorldLayout, num_keyframes: int, rng: np.ran
     ego_xy, ego_heading = road.pose(ego_arc, ego_lane)
     ego_yaw = ego_heading + (np.pi if backwards else 0.0)
 
-    builder = _SceneBuilder(layout, road, rng, times, traffic_side)
+    builder = _SceneBuilder(layout, road, rng, times)
     reach = ANNOTATION_RANGE_M + 10.0
     first, last = min(ego_arc[0], ego_arc[-1]), max(ego_arc[0], ego_arc[-1])
     # Vehicles leading (a bus among them) and following (a police car) the ego in its lane at its speed.
@@ -233,8 +233,8 @@ def build_scene(index: int, layout: WorldLayout, num_keyframes: int, rng: np.ran
                     else _choose(rng, _MOVING_CHOICES)[0])
         size = _size(rng, category)
         arc = ego_arc + direction * gap
-        builder._add(category, 'vehicle.moving', size, arc, ego_lane, backwards)
-        builder.objects[-1].present &= builder._arc_valid(arc)
+        builder.add(category, 'vehicle.moving', size, arc, ego_lane, backwards)
+        builder.objects[-1].present &= builder.arc_valid(arc)
     # The oncoming stream, on the other lane, moving against the ego.
     oncoming_lane = slots['forward_lane' if backwards else 'backward_lane']
     oncoming_speed = -direction * rng.uniform(5.0, 9.0)
