@@ -20,7 +20,7 @@ from typing import Dict, Optional, Tuple
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
 
-import numpy as np
+import numpy as np  # noqa: E402
 
 
 class DemoInputError(ValueError):
@@ -262,6 +262,7 @@ def main(argv=None) -> None:
         np.ascontiguousarray(image), sample.pred_bev_seg.label, pred_probs=probs, gt_labels=gt_labels,
         gt_valid=gt_valid, pred_valid=field_of_view(cfg, input_K, input_width), class_names=BEV_CLASSES,
         title=f'{osp.basename(image_path)}  (input {input_width} x {input_height})')
+
     def write_panel(tmp_path: str) -> None:
         if not cv2.imwrite(tmp_path, panel[..., ::-1]):
             raise OSError(f'cannot write {args.out}')

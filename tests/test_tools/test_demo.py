@@ -96,11 +96,12 @@ def test_token_mode_reads_image_and_k_from_nuscenes(converted_synthetic, checkpo
     intrinsics = np.array(val_item['cam2img'])
     image_probs, token_probs = tmp_path / 'image.npz', tmp_path / 'token.npz'
     fx, fy, cx, cy = intrinsics[0, 0], intrinsics[1, 1], intrinsics[0, 2], intrinsics[1, 2]
-    assert run_demo(val_item['image'], '--intrinsics', *map(str, (fx, fy, cx, cy)), PON_CPU_CONFIG,
-                    checkpoints['pon'], '--out', str(tmp_path / 'a.png'), '--save-probs', str(image_probs)).returncode == 0
+    result = run_demo(val_item['image'], '--intrinsics', *map(str, (fx, fy, cx, cy)), PON_CPU_CONFIG,
+                      checkpoints['pon'], '--out', str(tmp_path / 'a.png'), '--save-probs', str(image_probs))
+    assert result.returncode == 0, result.stderr[-3000:]
     result = run_demo('--nuscenes-root', converted_synthetic['data_root'], '--version', 'v1.0-mini', '--token',
-                      val_item['sample_data_token'], PON_CPU_CONFIG, checkpoints['pon'], '--out', str(tmp_path / 'b.png'),
-                      '--save-probs', str(token_probs))
+                      val_item['sample_data_token'], PON_CPU_CONFIG, checkpoints['pon'],
+                      '--out', str(tmp_path / 'b.png'), '--save-probs', str(token_probs))
     assert result.returncode == 0, result.stderr[-3000:]
     np.testing.assert_allclose(np.load(token_probs)['probs'], np.load(image_probs)['probs'])
     # The converted label exists, so the token-mode panel adds the ground truth: a wider figure.

@@ -50,8 +50,8 @@ def test_minimal_quickstart_writes_the_report(tmp_path: Path) -> None:
     semi_validation = metrics['runs']['semibevseg']['validation']
     assert set(semi_validation) == {'teacher/mIoU', 'student/mIoU'}
     assert [p['iter'] for p in semi_validation['teacher/mIoU']['history']] == [2, 4]
-    assert abs(metrics['mIoU_gain'] - (metrics['runs']['semibevseg']['test']['mIoU']
-                                      - metrics['runs']['sup-only']['test']['mIoU'])) < 1e-9
+    runs = metrics['runs']
+    assert abs(metrics['mIoU_gain'] - (runs['semibevseg']['test']['mIoU'] - runs['sup-only']['test']['mIoU'])) < 1e-9
 
     # The side-by-side table is printed and saved.
     table = (report / 'iou_table.txt').read_text()

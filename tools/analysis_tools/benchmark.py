@@ -22,7 +22,7 @@ from typing import Dict, List, Optional, Tuple
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
 
-import numpy as np
+import numpy as np  # noqa: E402
 
 # nuScenes CAM_FRONT intrinsics of the 1600 x 900 image; scaled per axis to the network input.
 NUSCENES_K = np.array([[1266.42, 0.0, 816.27], [0.0, 1266.42, 491.51], [0.0, 0.0, 1.0]])
@@ -115,7 +115,8 @@ def benchmark(args: argparse.Namespace) -> Dict:
     times = np.array([step() for _ in range(args.num_iters)])
     result = dict(
         config=args.config, checkpoint=args.checkpoint or 'random init', model=type(model).__name__,
-        device=torch.cuda.get_device_name(args.device) if cuda else f'cpu ({platform.processor() or platform.machine()})',
+        device=(torch.cuda.get_device_name(args.device) if cuda
+                else f'cpu ({platform.processor() or platform.machine()})'),
         torch=torch.__version__, threads=torch.get_num_threads(), amp=args.amp, batch_size=args.batch_size,
         input_size=[width, height], num_iters=args.num_iters, warmup=args.warmup,
         images_per_s=float(args.batch_size * args.num_iters / times.sum()),

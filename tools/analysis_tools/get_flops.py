@@ -21,8 +21,8 @@ from typing import Dict, List, Optional, Tuple
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
 
-import torch
-from torch import nn
+import torch  # noqa: E402
+from torch import nn  # noqa: E402
 
 sys.path.insert(0, osp.dirname(osp.abspath(__file__)))  # noqa: E402
 from benchmark import NUSCENES_K, NUSCENES_SIZE, input_size  # noqa: E402

@@ -31,9 +31,9 @@ from typing import Dict, List, Optional, Sequence
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
 sys.path.insert(0, osp.dirname(osp.abspath(__file__)))  # noqa: E402
 
-import numpy as np
+import numpy as np  # noqa: E402
 
-from analyze_logs import load_scalars, miou_keys, plot_curves
+from analyze_logs import load_scalars, miou_keys, plot_curves  # noqa: E402
 
 
 class ReportInputError(ValueError):

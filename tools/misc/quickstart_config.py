@@ -30,7 +30,7 @@ from typing import Any
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
 
-from mmengine.config import Config, ConfigDict, DictAction
+from mmengine.config import Config, ConfigDict, DictAction  # noqa: E402
 
 
 def replace_data_roots(node: Any, data_root: str) -> int:
