@@ -78,8 +78,14 @@ STAGES=7
 START=$SECONDS
 stage() { printf '\n[quickstart %s/%s | %s] %s\n' "$1" "$STAGES" "$(elapsed)" "$2"; }
 elapsed() { local s=$((SECONDS - START)); printf '%02d:%02d' $((s / 60)) $((s % 60)); }
-# Training / testing output goes to a log file; the console shows the iteration and metric lines.
-progress() { awk '/Iter\((train|val|test)\)|best checkpoint|Error|error:/ { print "    " $0; fflush() }'; }
+# Training / testing output goes to a log file; the console shows the iteration and metric lines as they
+# come (a read loop: awk implementations such as mawk buffer their input when it is a pipe).
+progress() {
+    local line pattern='Iter\((train|val|test)\)|best checkpoint|Error|error:'
+    while IFS= read -r line; do
+        if [[ "$line" =~ $pattern ]]; then printf '    %s\n' "$line"; fi
+    done
+}
 run_logged() {
     local log="$1"; shift
     if ! "$@" 2>&1 | tee "$log" | progress; then
