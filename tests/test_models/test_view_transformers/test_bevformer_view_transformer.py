@@ -169,6 +169,31 @@ def test_output_shape_and_gradients_reach_queries_and_image_features() -> None:
     assert offsets.weight.grad.abs().sum() > 0
 
 
+def test_gradient_checkpointing_gives_the_same_output_and_gradients() -> None:
+    features, cam2img, img_shape = small_inputs()
+    results, saved_bytes = [], []
+    for with_cp in (False, True):
+        torch.manual_seed(0)
+        view_transformer = small_view_transformer(with_cp=with_cp)
+        torch.manual_seed(1)  # the same dropout masks, recomputed identically under checkpointing
+        saved = []
+
+        def pack(tensor: torch.Tensor) -> torch.Tensor:
+            saved.append(tensor.numel() * tensor.element_size())
+            return tensor
+
+        with torch.autograd.graph.saved_tensors_hooks(pack, lambda tensor: tensor):
+            bev = view_transformer(features, cam2img, img_shape)
+        saved_bytes.append(sum(saved))
+        (bev ** 2).mean().backward()
+        results.append((bev.detach(), view_transformer.bev_queries.weight.grad, features[0].grad.clone()))
+        for feature in features:
+            feature.grad = None
+    for plain, checkpointed in zip(*results):
+        torch.testing.assert_close(checkpointed, plain)
+    assert saved_bytes[1] < saved_bytes[0] / 2  # the layers' activations are not kept
+
+
 def test_full_resolution_queries_give_the_feature_grid_directly() -> None:
     view_transformer = small_view_transformer(query_resolution=None, num_layers=1).eval()
     features, cam2img, img_shape = small_inputs(batch_size=1)

@@ -5,6 +5,7 @@ import torch
 import torch.nn.functional as F
 from mmdet3d.registry import MODELS
 from torch import nn
+from torch.utils.checkpoint import checkpoint
 
 from .base_view_transformer import BaseViewTransformer
 from .bevformer_layers import (BEVFormerEncoderLayer, bev_self_reference_points, pillar_points,
@@ -40,6 +41,8 @@ class BEVFormerViewTransformer(BaseViewTransformer):
         positional_encoding: Config of a positional encoding taking a ``1 x Z_q x X_q`` mask and
             returning ``1 x C x Z_q x X_q``; ``None`` builds ``mmdet.LearnedPositionalEncoding`` for
             the query grid.
+        with_cp: Recompute each encoder layer in the backward pass (gradient checkpointing) instead of
+            keeping its activations: less memory, about one more forward pass of time.
         bev_grid: Label grid, see :class:`BaseViewTransformer`.
         feature_resolution: Output cell size (0.5 m -> 98 x 100).
         out_channels: Output channels (64).
@@ -50,7 +53,7 @@ class BEVFormerViewTransformer(BaseViewTransformer):
                  num_layers: int = 3, query_resolution: Optional[float] = None,
                  pillar_heights: Sequence[float] = (-1.25, 0.25, 1.75, 3.25), self_attn_points: int = 4,
                  cross_attn_points: int = 2, feedforward_channels: int = 256, dropout: float = 0.1,
-                 positional_encoding: Optional[dict] = None, bev_grid: dict = dict(),
+                 positional_encoding: Optional[dict] = None, with_cp: bool = False, bev_grid: dict = dict(),
                  feature_resolution: float = 0.5, out_channels: int = 64, init_cfg: dict = None) -> None:
         super().__init__(bev_grid=bev_grid, feature_resolution=feature_resolution, out_channels=out_channels,
                          init_cfg=init_cfg)
@@ -65,6 +68,7 @@ class BEVFormerViewTransformer(BaseViewTransformer):
         self.in_channels = in_channels
         self.num_levels = num_levels
         self.embed_dims = embed_dims
+        self.with_cp = with_cp
         num_rows, num_cols = self.query_grid.shape
 
         self.bev_queries = nn.Embedding(num_rows * num_cols, embed_dims)
@@ -132,9 +136,13 @@ class BEVFormerViewTransformer(BaseViewTransformer):
         query_mask = query.new_zeros((1, num_rows, num_cols))
         query_pos = self.positional_encoding(query_mask).flatten(2).transpose(1, 2).expand(batch_size, -1, -1)
         self_reference_points = self.self_reference_points[None, :, None].expand(batch_size, -1, -1, -1)
+        layer_inputs = (query_pos, self_reference_points, self.query_shape, value, reference_points, visible,
+                        spatial_shapes, level_start_index)
         for layer in self.layers:
-            query = layer(query, query_pos, self_reference_points, self.query_shape, value, reference_points,
-                          visible, spatial_shapes, level_start_index)
+            if self.with_cp and self.training and torch.is_grad_enabled():
+                query = checkpoint(layer, query, *layer_inputs, use_reentrant=False)
+            else:
+                query = layer(query, *layer_inputs)
 
         bev = self.output_projection(query).transpose(1, 2).reshape(batch_size, -1, num_rows, num_cols)
         if (num_rows, num_cols) != self.feature_shape:
