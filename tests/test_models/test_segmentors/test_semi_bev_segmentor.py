@@ -245,6 +245,11 @@ def test_colour_jitter_of_zero_strength_leaves_equal_networks_consistent() -> No
     assert losses['loss_feature_consistency'].item() < 1e-12
 
 
+def test_colour_jitter_must_use_the_preprocessor_normalisation() -> None:
+    with pytest.raises(ValueError, match='ColourJitterPerturbation.mean'):
+        build(perturbations=[dict(type='ColourJitterPerturbation', mean=(0.0, 0.0, 0.0))])
+
+
 def test_mean_teacher_hook_applies_the_ema_formula(model) -> None:
     teacher_before = {key: value.clone() for key, value in model.teacher.state_dict().items()}
     student = model.student.state_dict()

@@ -72,10 +72,22 @@ class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
             if not isinstance(perturbation, BasePerturbation):
                 raise TypeError(f'SemiBEVSegmentor.perturbations must be BasePerturbation subclasses, got '
                                 f'{type(perturbation).__name__}')
+            self._check_normalisation(perturbation)
         self.bev_augmentation = None if bev_augmentation is None else MODELS.build(bev_augmentation)
         if self.semi_train_cfg['freeze_teacher']:
             self.teacher.requires_grad_(False)
             self.teacher.eval()
+
+    def _check_normalisation(self, perturbation: nn.Module) -> None:
+        """A perturbation that un-normalises pixels must use the data preprocessor's mean and std."""
+        expected = [getattr(self.data_preprocessor, name, None) for name in ('mean', 'std')]
+        given = [getattr(perturbation, name, None) for name in ('mean', 'std')]
+        if None in expected or None in given:
+            return
+        for name, mine, theirs in zip(('mean', 'std'), given, expected):
+            if not torch.allclose(mine.flatten().float(), theirs.flatten().float()):
+                raise ValueError(f'{type(perturbation).__name__}.{name} {mine.flatten().tolist()} differs from the '
+                                 f'data preprocessor {name} {theirs.flatten().tolist()}')
 
     @staticmethod
     def _build_optional_loss(cfg: Optional[dict]) -> Optional[nn.Module]:
