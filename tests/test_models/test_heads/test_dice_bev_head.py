@@ -43,3 +43,30 @@ def test_loss_key_follows_the_loss_and_shapes_are_checked() -> None:
     assert set(bce.loss(logits, labels, valid)) == {'loss_bce'}
     with pytest.raises(ValueError, match='gt_bev_seg.label'):
         dice.loss(logits, labels[:, :, :3], valid)
+
+
+def test_several_losses_are_summed_terms_of_the_loss_dict() -> None:
+    head = DiceBEVHead(in_channels=4, loss=[dict(type='BEVDiceLoss'), dict(type='BalancedBCELoss')])
+    labels = torch.rand(2, 14, 4, 4) > 0.5
+    valid = torch.ones(2, 1, 4, 4, dtype=torch.bool)
+    logits = torch.randn(2, 14, 4, 4)
+    losses = head.loss(logits, labels, valid)
+    assert set(losses) == {'loss_dice', 'loss_bce'}
+    assert losses['loss_dice'] == DiceBEVHead(in_channels=4).loss(logits, labels, valid)['loss_dice']
+    with pytest.raises(ValueError, match='distinct loss_name'):
+        DiceBEVHead(in_channels=4, loss=[dict(type='BEVDiceLoss'), dict(type='BEVDiceLoss')])
+
+
+def test_dice_alone_rewards_uniform_confidence_and_bce_does_not() -> None:
+    # Why the CPU config adds BCE: for a network that cannot yet localise (uniform p), Dice keeps
+    # improving as p -> 1 while BCE has its optimum at the positive rate.
+    labels = torch.zeros(1, 14, 10, 10, dtype=torch.bool)
+    labels[:, :, :2] = True  # 20 % positives
+    valid = torch.ones(1, 1, 10, 10, dtype=torch.bool)
+    dice = DiceBEVHead(in_channels=4).loss_modules[0]
+    bce = DiceBEVHead(in_channels=4, loss=dict(type='BalancedBCELoss', class_weights=[1.0] * 14)).loss_modules[0]
+    uniform = [torch.full((1, 14, 10, 10), torch.logit(torch.tensor(q)).item()) for q in (0.2, 0.6, 0.99)]
+    dice_values = [dice(x, labels, valid).item() for x in uniform]
+    bce_values = [bce(x, labels, valid).item() for x in uniform]
+    assert dice_values[0] > dice_values[1] > dice_values[2]
+    assert bce_values[0] < bce_values[1] < bce_values[2]

@@ -20,19 +20,24 @@ class DiceBEVHead(BaseModule):
         class_priors: Initialise the classifier as PON does (zero weights, bias ``logit(prior)``) with a
             single prior, one per class, or ``'nuscenes'`` for :data:`BEV_CLASS_PRIORS`; ``None`` keeps the
             default initialisation.
-        loss: Loss config (``BEVDiceLoss`` or ``BalancedBCELoss``).
+        loss: Loss config (``BEVDiceLoss`` or ``BalancedBCELoss``), or a list of them whose terms are summed
+            (e.g. Dice + BCE: Dice alone drives classes the network cannot yet localise to p -> 1 everywhere,
+            where the sigmoid saturates; the BCE term keeps the probabilities calibrated).
         init_cfg: mmengine initialisation config.
     """
 
     def __init__(self, in_channels: int = 256, num_classes: int = NUM_BEV_CLASSES,
                  class_priors: Optional[Union[str, float, Sequence[float]]] = None,
-                 loss: dict = dict(type='BEVDiceLoss', use_valid_mask=True),
+                 loss: Union[dict, Sequence[dict]] = dict(type='BEVDiceLoss', use_valid_mask=True),
                  init_cfg: Optional[dict] = None) -> None:
         super().__init__(init_cfg=init_cfg)
         self.num_classes = num_classes
         self.classifier = nn.Conv2d(in_channels, num_classes, 1)
         self.class_priors = self._resolve_priors(class_priors, num_classes)
-        self.loss_module = MODELS.build(loss)
+        self.loss_modules = nn.ModuleList([MODELS.build(cfg) for cfg in ([loss] if isinstance(loss, dict) else loss)])
+        names = [module.loss_name for module in self.loss_modules]
+        if not names or len(set(names)) != len(names):
+            raise ValueError(f'DiceBEVHead.loss: give one or more losses with distinct loss_name, got {names}')
 
     @staticmethod
     def _resolve_priors(class_priors: Optional[Union[str, float, Sequence[float]]],
@@ -73,7 +78,7 @@ class DiceBEVHead(BaseModule):
         if logits.shape != labels.shape:
             raise ValueError(f'DiceBEVHead: logits {tuple(logits.shape)} and gt_bev_seg.label '
                              f'{tuple(labels.shape)} differ (is the label grid the model grid?)')
-        return {self.loss_module.loss_name: self.loss_module(logits, labels, valid)}
+        return {module.loss_name: module(logits, labels, valid) for module in self.loss_modules}
 
     @staticmethod
     def predict(logits: torch.Tensor, threshold: float = 0.5) -> Tuple[torch.Tensor, torch.Tensor]:
