@@ -3,8 +3,8 @@
 # sup-only and Semi-BEVseg training with the CPU configs, evaluation of the final teachers, and a report
 # folder (per-class IoU side by side, training curves, BEV panels, metrics JSON).
 #
-#   bash tools/quickstart.sh                      # default: about 15 min on 2 CPU cores
-#   bash tools/quickstart.sh --tiny --out-dir /tmp/qs --data-root /tmp/qs/world   # a smoke run, ~2 min
+#   bash tools/quickstart.sh      # default: ~27 CPU-minutes, ~15 min when 2 cores are free for it
+#   bash tools/quickstart.sh --tiny --out-dir /tmp/qs --data-root /tmp/qs/world   # smoke run, ~4 CPU-minutes
 #
 # Every knob is a flag or an environment variable (flags win):
 #   --out-dir DIR            QUICKSTART_OUT_DIR           work_dirs/quickstart  (runs, configs, report/)
