@@ -11,16 +11,22 @@
 #   --data-root DIR          QUICKSTART_DATA_ROOT         data/synthetic-nuscenes
 #   --scenes N               QUICKSTART_SCENES            8     synthetic scenes (3/4 train, 1/4 val)
 #   --samples-per-scene N    QUICKSTART_SAMPLES_PER_SCENE 20    keyframes per scene (x 6 cameras)
-#   --iters N                QUICKSTART_ITERS             60    training iterations of each run
-#   --val-interval N         QUICKSTART_VAL_INTERVAL      30    validation (teacher + student) every N iterations
-#   --val-samples N          QUICKSTART_VAL_SAMPLES       24    validation images (spread over the val scenes;
-#                                                               0: all of them)
+#   --iters N                QUICKSTART_ITERS             200   training iterations of each run
+#   --val-interval N         QUICKSTART_VAL_INTERVAL      50    validation (teacher + student) every N iterations
+#   --val-samples N          QUICKSTART_VAL_SAMPLES       24    validation images during training (spread over
+#                                                               the val scenes; 0: all of them)
+#   --test-samples N         QUICKSTART_TEST_SAMPLES      0     images of the final evaluation (0: the whole
+#                                                               validation split)
 #   --workers N              QUICKSTART_WORKERS           2     processes generating the world and labels
 #   --panels N               QUICKSTART_PANELS            4     comparison panels in the report
+#   --methods "A B ..."      QUICKSTART_METHODS           "sup-only semibevseg"  runs to train and compare, the
+#                                                               first is the baseline; any of sup-only semibevseg
+#                                                               pi-model mean-teacher cps unimatch
+#   --seed N                 QUICKSTART_SEED              0     training seed of every run (randomness.seed)
 #   --skip-setup             QUICKSTART_SKIP_SETUP=1            use QUICKSTART_PYTHON (default .venv/bin/python)
 #                                                               without running tools/setup_env.sh
 #   --tiny                   a minimal setting: 2 scenes x 6 keyframes, 4 iterations, validation every 2
-#                            on 6 images
+#                            and the final evaluation on 6 images
 # A repeated run reuses the world (when generated with the same settings), the labels, and any run already
 # trained with an identical config.
 set -euo pipefail
@@ -31,18 +37,39 @@ OUT_DIR="${QUICKSTART_OUT_DIR:-work_dirs/quickstart}"
 DATA_ROOT="${QUICKSTART_DATA_ROOT:-data/synthetic-nuscenes}"
 SCENES="${QUICKSTART_SCENES:-8}"
 SAMPLES_PER_SCENE="${QUICKSTART_SAMPLES_PER_SCENE:-20}"
-ITERS="${QUICKSTART_ITERS:-60}"
-VAL_INTERVAL="${QUICKSTART_VAL_INTERVAL:-30}"
+ITERS="${QUICKSTART_ITERS:-200}"
+VAL_INTERVAL="${QUICKSTART_VAL_INTERVAL:-50}"
 WORKERS="${QUICKSTART_WORKERS:-2}"
 VAL_SAMPLES="${QUICKSTART_VAL_SAMPLES:-24}"
+TEST_SAMPLES="${QUICKSTART_TEST_SAMPLES:-0}"
 PANELS="${QUICKSTART_PANELS:-4}"
+METHODS="${QUICKSTART_METHODS:-sup-only semibevseg}"
+SEED="${QUICKSTART_SEED:-0}"
 SKIP_SETUP="${QUICKSTART_SKIP_SETUP:-0}"
 PYTHON="${QUICKSTART_PYTHON:-$ROOT/.venv/bin/python}"
 LABEL_RATIO=0.1
-SUP_CONFIG=configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py
-SEMI_CONFIG=configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py
+# The CPU config of each method; all share the ResNet-18 PON, the data and the schedule.
+config_of() {
+    case "$1" in
+        sup-only) echo configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py ;;
+        semibevseg) echo configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py ;;
+        pi-model|mean-teacher|cps|unimatch)
+            echo "configs/baselines/$1_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py" ;;
+        *) return 1 ;;
+    esac
+}
+describe() {
+    case "$1" in
+        sup-only) echo "sup-only PON on the labeled ${LABEL_RATIO} subset" ;;
+        semibevseg) echo "Semi-BEVseg (Mean Teacher + consistency + conjoint rotation, its teacher evaluated)" ;;
+        pi-model) echo "Pi-Model (flip consistency, one network)" ;;
+        mean-teacher) echo "Mean Teacher (segmentation consistency, its teacher evaluated)" ;;
+        cps) echo "CPS (cross pseudo-supervision, network 1 evaluated)" ;;
+        unimatch) echo "UniMatch (weak-to-strong, two strong views + feature dropout)" ;;
+    esac
+}
 
-usage() { sed -n '2,25p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,31p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 need_value() { [[ $# -ge 2 && -n "$2" ]] || { echo "quickstart.sh: error: $1 needs a value" >&2; exit 2; }; }
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -54,27 +81,42 @@ while [[ $# -gt 0 ]]; do
         --val-interval) need_value "$@"; VAL_INTERVAL="$2"; shift 2 ;;
         --workers) need_value "$@"; WORKERS="$2"; shift 2 ;;
         --val-samples) need_value "$@"; VAL_SAMPLES="$2"; shift 2 ;;
+        --test-samples) need_value "$@"; TEST_SAMPLES="$2"; shift 2 ;;
         --panels) need_value "$@"; PANELS="$2"; shift 2 ;;
+        --methods) need_value "$@"; METHODS="$2"; shift 2 ;;
+        --seed) need_value "$@"; SEED="$2"; shift 2 ;;
         --skip-setup) SKIP_SETUP=1; shift ;;
-        --tiny) SCENES=2; SAMPLES_PER_SCENE=6; ITERS=4; VAL_INTERVAL=2; VAL_SAMPLES=6; PANELS=2; shift ;;
+        --tiny) SCENES=2; SAMPLES_PER_SCENE=6; ITERS=4; VAL_INTERVAL=2; VAL_SAMPLES=6; TEST_SAMPLES=6; PANELS=2; shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "quickstart.sh: error: unknown argument '$1' (see --help)" >&2; exit 2 ;;
     esac
 done
 for pair in "scenes:$SCENES" "samples-per-scene:$SAMPLES_PER_SCENE" "iters:$ITERS" "val-interval:$VAL_INTERVAL" \
-            "workers:$WORKERS" "val-samples:$VAL_SAMPLES" "panels:$PANELS"; do
+            "workers:$WORKERS" "val-samples:$VAL_SAMPLES" "test-samples:$TEST_SAMPLES" "panels:$PANELS" "seed:$SEED"; do
     value="${pair#*:}"
     if ! [[ "$value" =~ ^[0-9]+$ ]]; then
         echo "quickstart.sh: error: --${pair%%:*} must be a whole number, got '$value'" >&2; exit 2
     fi
 done
 if (( SCENES < 2 )); then echo "quickstart.sh: error: --scenes must be >= 2 (train and val scenes)" >&2; exit 2; fi
+read -r -a METHOD_LIST <<< "$METHODS"
+if (( ${#METHOD_LIST[@]} == 0 )); then echo "quickstart.sh: error: --methods is empty" >&2; exit 2; fi
+for name in "${METHOD_LIST[@]}"; do
+    if ! config_of "$name" > /dev/null; then
+        echo "quickstart.sh: error: unknown method '$name' in --methods (expected any of: sup-only semibevseg" \
+             "pi-model mean-teacher cps unimatch)" >&2
+        exit 2
+    fi
+done
+if [[ "$(printf '%s\n' "${METHOD_LIST[@]}" | sort | uniq -d)" != "" ]]; then
+    echo "quickstart.sh: error: --methods names a method twice: $METHODS" >&2; exit 2
+fi
 if (( ITERS < 1 || VAL_INTERVAL < 1 || VAL_INTERVAL > ITERS )); then
     echo "quickstart.sh: error: need --iters >= 1 and 1 <= --val-interval <= --iters" >&2; exit 2
 fi
 
 export PYTHONUNBUFFERED=1
-STAGES=7
+STAGES=6
 START=$SECONDS
 stage() { printf '\n[quickstart %s/%s | %s] %s\n' "$1" "$STAGES" "$(elapsed)" "$2"; }
 elapsed() { local s=$((SECONDS - START)); printf '%02d:%02d' $((s / 60)) $((s % 60)); }
@@ -147,8 +189,9 @@ stage 3 "BEV labels, info files and the ${LABEL_RATIO} label split"
 # worker: a 400 x 300 sample loads in a few ms against seconds per CPU step, and spare cores go to torch.
 derive() {
     "$PYTHON" tools/misc/quickstart_config.py "$1" "$2" --data-root "$DATA_ROOT" --max-iters "$ITERS" \
-        --val-interval "$VAL_INTERVAL" --num-workers 1 --val-samples "$VAL_SAMPLES" "${@:3}" \
-        | sed 's/^/    /'
+        --val-interval "$VAL_INTERVAL" --num-workers 1 --val-samples "$VAL_SAMPLES" \
+        --test-samples "$TEST_SAMPLES" \
+        --cfg-options "randomness.seed=$SEED" "${@:3}" | sed 's/^/    /'
 }
 train_run() {  # name, config
     local name="$1" config="$2" work_dir="$OUT_DIR/$1"
@@ -162,30 +205,36 @@ train_run() {  # name, config
     cp "$config" "$work_dir/config.py"
 }
 mkdir -p "$OUT_DIR/configs"
-SUP_RUN_CONFIG="$OUT_DIR/configs/sup-only.py"
-SEMI_RUN_CONFIG="$OUT_DIR/configs/semibevseg.py"
-derive "$SUP_CONFIG" "$SUP_RUN_CONFIG" \
-    --cfg-options "train_dataloader.dataset.ann_file=semibevseg_infos_train_labeled-$LABEL_RATIO.json"
-derive "$SEMI_CONFIG" "$SEMI_RUN_CONFIG"
+for name in "${METHOD_LIST[@]}"; do
+    if [[ "$name" == sup-only ]]; then
+        derive "$(config_of "$name")" "$OUT_DIR/configs/$name.py" \
+            "train_dataloader.dataset.ann_file=semibevseg_infos_train_labeled-$LABEL_RATIO.json"
+    else
+        derive "$(config_of "$name")" "$OUT_DIR/configs/$name.py"
+    fi
+done
 
-stage 4 "training sup-only PON on the labeled ${LABEL_RATIO} subset: $ITERS iterations, validation every $VAL_INTERVAL"
-train_run sup-only "$SUP_RUN_CONFIG"
+stage 4 "training ${#METHOD_LIST[@]} runs at ${LABEL_RATIO} labels: $ITERS iterations each, validation every $VAL_INTERVAL, seed $SEED"
+for index in "${!METHOD_LIST[@]}"; do
+    name="${METHOD_LIST[$index]}"
+    echo "  [$((index + 1))/${#METHOD_LIST[@]} | $(elapsed)] $(describe "$name")"
+    train_run "$name" "$OUT_DIR/configs/$name.py"
+done
 
-stage 5 "training Semi-BEVseg (Mean Teacher + consistency + conjoint rotation): $ITERS iterations"
-train_run semibevseg "$SEMI_RUN_CONFIG"
-
-stage 6 "evaluating the final models on the validation split (Semi-BEVseg: its teacher)"
-for name in sup-only semibevseg; do
+stage 5 "evaluating the final models on the validation split"
+for name in "${METHOD_LIST[@]}"; do
     run_logged "$OUT_DIR/$name.test.log" "$PYTHON" tools/test.py "$OUT_DIR/configs/$name.py" \
         "$OUT_DIR/$name/iter_$ITERS.pth" --work-dir "$OUT_DIR/$name/test" --out "$OUT_DIR/$name/test_metrics.json"
 done
 
-stage 7 "report"
+stage 6 "report"
+report_runs=()
+for name in "${METHOD_LIST[@]}"; do
+    report_runs+=(--run "$name" "$OUT_DIR/$name" "$OUT_DIR/configs/$name.py" "$OUT_DIR/$name/iter_$ITERS.pth"
+                  "$OUT_DIR/$name/test_metrics.json")
+done
 "$PYTHON" tools/analysis_tools/quickstart_report.py --out-dir "$OUT_DIR/report" --num-panels "$PANELS" \
-    --title "sup-only vs Semi-BEVseg, ${LABEL_RATIO} labels, $ITERS iterations, synthetic world" \
-    --run sup-only "$OUT_DIR/sup-only" "$SUP_RUN_CONFIG" "$OUT_DIR/sup-only/iter_$ITERS.pth" \
-        "$OUT_DIR/sup-only/test_metrics.json" \
-    --run semibevseg "$OUT_DIR/semibevseg" "$SEMI_RUN_CONFIG" "$OUT_DIR/semibevseg/iter_$ITERS.pth" \
-        "$OUT_DIR/semibevseg/test_metrics.json"
+    --title "${METHODS// / vs }, ${LABEL_RATIO} labels, $ITERS iterations, seed $SEED, synthetic world" \
+    "${report_runs[@]}"
 echo
 echo "[quickstart] finished in $(elapsed); report in $OUT_DIR/report"

@@ -1,6 +1,6 @@
 # PON sized for a 2-core CPU on the synthetic world: the same architecture (GroupNorm ResNet + FPN P3-P7,
 # dense-transformer pyramid, GN top-down decoder, Dice head) with a ResNet-18, a 400 x 300 input, half-width
-# FPN and a quarter-width decoder; random initialisation (no ImageNet weights offline).
+# FPN and a quarter-width decoder; random initialisation (no ImageNet weights offline), Dice + PON's BCE.
 # Data: see configs/_base_/datasets/synthetic-nus-bevseg.py. Train: python tools/train.py <this config>.
 _base_ = [
     '../_base_/models/pon_r50-fpn.py', '../_base_/datasets/synthetic-nus-bevseg.py',
@@ -22,7 +22,13 @@ model = dict(
     # The depth bands follow from the focal length of the input (PON: 630 px at 800 wide).
     view_transformer=dict(in_channels=128, reference_focal_length=315.0),
     decoder=dict(channels=32),
-    head=dict(in_channels=64, class_priors='nuscenes'))
+    # From scratch, soft Dice alone pushes classes the network cannot localise yet to p -> 1 everywhere and
+    # the saturated sigmoid then stops learning them (drivable_area stayed at "everywhere" for 1,000
+    # iterations); PON's balanced BCE alongside keeps the probabilities calibrated.
+    head=dict(
+        in_channels=64,
+        class_priors='nuscenes',
+        loss=[dict(type='BEVDiceLoss', use_valid_mask=True), dict(type='BalancedBCELoss')]))
 
 train_dataloader = dict(
     dataset=dict(ann_file='semibevseg_infos_train.json', pipeline=train_pipeline))

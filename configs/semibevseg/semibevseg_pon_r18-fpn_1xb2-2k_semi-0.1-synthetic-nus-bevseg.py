@@ -36,7 +36,11 @@ model = dict(
         neck=dict(in_channels=[128, 256, 512], out_channels=128),
         view_transformer=dict(in_channels=128, reference_focal_length=315.0),
         decoder=dict(channels=32),
-        head=dict(in_channels=64, class_priors='nuscenes')))
+        # The CPU sup-only config's losses (Dice + PON's balanced BCE; see its comment), so the two compare.
+        head=dict(
+            in_channels=64,
+            class_priors='nuscenes',
+            loss=[dict(type='BEVDiceLoss', use_valid_mask=True), dict(type='BalancedBCELoss')])))
 
 optim_wrapper = dict(type='OptimWrapper', optimizer=dict(type='Adam', lr=1e-3), clip_grad=dict(max_norm=10.0))
 param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=2000, milestones=[1500], gamma=0.5)]

@@ -27,9 +27,9 @@ def test_minimal_quickstart_writes_the_report(tmp_path: Path) -> None:
     output = result.stdout + result.stderr
     assert result.returncode == 0, output[-6000:]
 
-    # Progress throughout: the seven stage headers in order, training and validation iterations.
-    stages = [int(n) for n in re.findall(r'^\[quickstart (\d)/7 \|', result.stdout, re.M)]
-    assert stages == [1, 2, 3, 4, 5, 6, 7]
+    # Progress throughout: the six stage headers in order, training and validation iterations.
+    stages = [int(n) for n in re.findall(r'^\[quickstart (\d)/6 \|', result.stdout, re.M)]
+    assert stages == [1, 2, 3, 4, 5, 6]
     assert 'Iter(train) [4/4]' in result.stdout and 'Iter(val)' in result.stdout
     assert re.search(r'^\[quickstart\] finished in \d\d:\d\d', result.stdout, re.M)
 
@@ -78,7 +78,10 @@ def test_bad_knobs_fail_before_any_work(tmp_path: Path) -> None:
     for args, message in ((['--iters', 'ten'], "--iters must be a whole number, got 'ten'"),
                           (['--iters', '4', '--val-interval', '5'], '1 <= --val-interval <= --iters'),
                           (['--scenes', '1'], '--scenes must be >= 2'),
-                          (['--frobnicate'], "unknown argument '--frobnicate'")):
+                          (['--frobnicate'], "unknown argument '--frobnicate'"),
+                          (['--methods', 'sup-only fixmatch'], "unknown method 'fixmatch' in --methods"),
+                          (['--methods', 'cps cps'], '--methods names a method twice'),
+                          (['--seed', '-1'], "--seed must be a whole number, got '-1'")):
         result = run_quickstart(*args, '--skip-setup', '--out-dir', str(tmp_path / 'out'), timeout=60)
         assert result.returncode == 2, args
         assert message in result.stderr, (args, result.stderr)

@@ -12,8 +12,9 @@ tool writes the resolved config it runs (into the report folder, so the run is r
   teacher averages the same fraction of the (shorter) run: at 0.001 over 2,000 iterations a 150-iteration
   run would leave the teacher ~86 % at its initial weights and its evaluation would measure the init;
 - a ``BEVSegVisualizationHook`` (unless the config has one) drawing every ``--vis-interval`` val batches;
-- optionally the dataloader worker count, and a subset of ``--val-samples`` validation / test images
-  spread evenly over the split (every image costs a forward pass per evaluated model at each validation).
+- optionally the dataloader worker count, and subsets of ``--val-samples`` validation and
+  ``--test-samples`` test images spread evenly over the split (every validation image costs a forward pass
+  per evaluated model at each validation; the final test can afford more).
 
 Example:
     python tools/misc/quickstart_config.py configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py \
@@ -21,6 +22,7 @@ Example:
         --val-interval 100 --cfg-options train_dataloader.dataset.ann_file=semibevseg_infos_train_labeled-0.1.json
 """
 import argparse
+import copy
 import json
 import os
 import os.path as osp
@@ -88,7 +90,8 @@ def evenly_spaced_subset(dataset_cfg: dict, num_samples: int) -> None:
 
 
 def derive_config(base: str, data_root: str, max_iters: int, val_interval: int, vis_interval: int,
-                  num_workers: int = None, val_samples: int = None, cfg_options: dict = None) -> Config:
+                  num_workers: int = None, val_samples: int = None, test_samples: int = None,
+                  cfg_options: dict = None) -> Config:
     """The shortened config (see module docstring)."""
     if max_iters < 1 or not 1 <= val_interval <= max_iters:
         raise ValueError(f'need max_iters >= 1 and 1 <= val_interval <= max_iters, got {max_iters}, {val_interval}')
@@ -102,9 +105,11 @@ def derive_config(base: str, data_root: str, max_iters: int, val_interval: int, 
         if num_workers is not None and key in cfg:
             cfg[key].num_workers = num_workers
             cfg[key].persistent_workers = num_workers > 0
-    if val_samples:
-        for key in ('val_dataloader', 'test_dataloader'):
-            evenly_spaced_subset(cfg[key].dataset, val_samples)
+    # The two loaders may be one object in the parsed config (``test_dataloader = val_dataloader``).
+    cfg.test_dataloader = copy.deepcopy(cfg.test_dataloader)
+    for key, num_samples in (('val_dataloader', val_samples), ('test_dataloader', test_samples)):
+        if num_samples:
+            evenly_spaced_subset(cfg[key].dataset, num_samples)
     shorten_schedule(cfg, max_iters, val_interval)
     hooks = cfg.setdefault('default_hooks', ConfigDict())
     hooks.setdefault('checkpoint', ConfigDict(type='CheckpointHook')).update(
@@ -129,14 +134,15 @@ def main(argv=None) -> None:
     parser.add_argument('--val-interval', type=int, required=True)
     parser.add_argument('--vis-interval', type=int, default=10, help='draw every N-th validation batch')
     parser.add_argument('--num-workers', type=int, help='dataloader workers (default: the config\'s)')
-    parser.add_argument('--val-samples', type=int, help='validate / test on this many images (default: all)')
+    parser.add_argument('--val-samples', type=int, help='validate on this many images (default: all)')
+    parser.add_argument('--test-samples', type=int, help='test on this many images (default: all)')
     parser.add_argument('--cfg-options', nargs='+', action=DictAction, help='further overrides, applied first')
     args = parser.parse_args(argv)
     if not osp.isfile(args.base):
         sys.exit(f'quickstart_config.py: error: config file not found: {args.base!r}')
     try:
         cfg = derive_config(args.base, args.data_root, args.max_iters, args.val_interval, args.vis_interval,
-                            args.num_workers, args.val_samples, args.cfg_options)
+                            args.num_workers, args.val_samples, args.test_samples, args.cfg_options)
     except ValueError as error:
         sys.exit(f'quickstart_config.py: error: {error}')
     directory = osp.dirname(osp.abspath(args.out))
