@@ -3,7 +3,8 @@ custom_imports = dict(imports=['projects.SemiBEVSeg.semibevseg'], allow_failed_i
 
 default_hooks = dict(
     timer=dict(type='IterTimerHook'),
-    logger=dict(type='LoggerHook', interval=50),
+    # Every schedule of the project is iteration-based: validation metrics are logged at their iteration.
+    logger=dict(type='LoggerHook', interval=50, log_metric_by_epoch=False),
     param_scheduler=dict(type='ParamSchedulerHook'),
     checkpoint=dict(type='CheckpointHook', interval=1, max_keep_ckpts=3),
     sampler_seed=dict(type='DistSamplerSeedHook'),
@@ -22,7 +23,7 @@ vis_backends = [dict(type='LocalVisBackend'), dict(type='TensorboardVisBackend')
 # (tests, notebooks) never write into each other's folders.
 visualizer = dict(type='Visualizer', vis_backends=vis_backends)
 
-log_processor = dict(type='LogProcessor', window_size=50, by_epoch=True)
+log_processor = dict(type='LogProcessor', window_size=50, by_epoch=False)
 log_level = 'INFO'
 randomness = dict(seed=0)
 load_from = None

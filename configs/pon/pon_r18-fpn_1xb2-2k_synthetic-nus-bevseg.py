@@ -45,4 +45,4 @@ default_hooks = dict(
     logger=dict(interval=10),
     checkpoint=dict(by_epoch=False, interval=500, max_keep_ckpts=2, save_last=True, save_best='mIoU',
                     rule='greater'))
-log_processor = dict(by_epoch=False, window_size=10)
+log_processor = dict(window_size=10)

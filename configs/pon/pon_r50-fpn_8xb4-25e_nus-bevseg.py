@@ -10,4 +10,3 @@ train_dataloader = dict(dataset=dict(ann_file='semibevseg_infos_train.json'))
 default_hooks = dict(
     checkpoint=dict(by_epoch=False, interval={{_base_.iters_per_epoch}}, save_last=True, save_best='mIoU',
                     rule='greater'))
-log_processor = dict(by_epoch=False)

@@ -71,4 +71,3 @@ custom_hooks = [dict(type='mmdet.MeanTeacherHook', momentum=0.001, interval=1, s
 default_hooks = dict(
     checkpoint=dict(by_epoch=False, interval=_base_.iters_per_epoch, save_last=True,
                     save_best='teacher/mIoU', rule='greater'))
-log_processor = dict(by_epoch=False)
