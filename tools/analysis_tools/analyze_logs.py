@@ -73,15 +73,24 @@ def load_scalars(work_dir: str) -> Tuple[Records, Records]:
 
 
 def supervised_loss(record: dict) -> float:
-    """The supervised loss of a training record: ``loss`` of a supervised run, the sum of ``sup_loss*`` terms
-    of a semi-supervised one (comparable across the two)."""
-    terms = [value for key, value in record.items() if key.startswith('sup_loss')]
-    return float(sum(terms)) if terms else float(record.get('loss', math.nan))
+    """The supervised loss of a training record, comparable across methods: ``loss`` of a supervised run;
+    the sum of the ``sup_loss*`` terms of a semi-supervised one; with several networks (CPS:
+    ``sup_1_loss*``, ``sup_2_loss*``), the mean over networks of their sums."""
+    per_network = {}
+    for key, value in record.items():
+        if key.startswith('sup_') and '_loss' in key:
+            network = key[:key.index('_loss')]
+            per_network[network] = per_network.get(network, 0.0) + float(value)
+    if per_network:
+        return sum(per_network.values()) / len(per_network)
+    return float(record.get('loss', math.nan))
 
 
 def consistency_keys(records: Records) -> List[str]:
-    """Loss keys of the unlabeled terms (``loss_*consistency*``)."""
-    return sorted({key for record in records for key in record if key.startswith('loss') and 'consistency' in key})
+    """Loss keys of the unlabeled terms: every ``loss_*`` of a run whose supervised terms are ``sup_*``
+    (consistency, cross pseudo-supervision, strong views, feature perturbation)."""
+    return sorted({key for record in records if any(k.startswith('sup_') for k in record)
+                   for key in record if key.startswith('loss_')})
 
 
 def miou_keys(records: Records) -> List[str]:
@@ -91,7 +100,7 @@ def miou_keys(records: Records) -> List[str]:
 
 
 def plot_curves(runs: Dict[str, Tuple[Records, Records]], out: str, title: str = None) -> List[str]:
-    """One PNG with the supervised loss, the consistency losses and the validation mIoU of every run.
+    """One PNG with the supervised loss, the unlabeled losses and the validation mIoU of every run.
 
     Args:
         runs: name -> ``(train records, val records)`` from :func:`load_scalars`.
@@ -126,7 +135,7 @@ def plot_curves(runs: Dict[str, Tuple[Records, Records]], out: str, title: str =
     axes[0].set_title('supervised loss (labeled batch)')
     axes[-1].set_title('validation mIoU (%)')
     if has_consistency:
-        axes[1].set_title('consistency losses (weighted)')
+        axes[1].set_title('unlabeled losses (weighted)')
         if any(axes[1].get_lines()):
             axes[1].set_yscale('log')
     for ax in axes:

@@ -6,7 +6,7 @@ that ``tools/test.py --out`` wrote. The first run is the baseline the others are
 Writes into ``--out-dir``:
     metrics.json          per run: test mIoU and every per-class IoU, best / final validation mIoU
     iou_table.txt         the side-by-side per-class table (also printed)
-    training_curves.png   supervised loss, consistency losses, validation mIoU (teacher and student)
+    training_curves.png   supervised loss, unlabeled losses, validation mIoU (teacher and student)
     panels/compare_*.png  camera, ground truth and every run's prediction for a few validation samples
     panels/hook/*.png     the last BEVSegVisualizationHook panels of each run
 
