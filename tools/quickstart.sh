@@ -3,7 +3,7 @@
 # sup-only and Semi-BEVseg training with the CPU configs, evaluation of the final teachers, and a report
 # folder (per-class IoU side by side, training curves, BEV panels, metrics JSON).
 #
-#   bash tools/quickstart.sh      # default: ~27 CPU-minutes, ~15 min when 2 cores are free for it
+#   bash tools/quickstart.sh      # default: ~14 min on 2 free cores once .venv exists (measured: 13:50)
 #   bash tools/quickstart.sh --tiny --out-dir /tmp/qs --data-root /tmp/qs/world   # smoke run, ~4 CPU-minutes
 #
 # Every knob is a flag or an environment variable (flags win):
