@@ -49,6 +49,7 @@ SKIP_SETUP="${QUICKSTART_SKIP_SETUP:-0}"
 PYTHON="${QUICKSTART_PYTHON:-$ROOT/.venv/bin/python}"
 LABEL_RATIO=0.1
 # The CPU config of each method; all share the ResNet-18 PON, the data and the schedule.
+KNOWN_METHODS="sup-only semibevseg pi-model mean-teacher cps unimatch"
 config_of() {
     case "$1" in
         sup-only) echo configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py ;;
@@ -69,7 +70,7 @@ describe() {
     esac
 }
 
-usage() { sed -n '2,31p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { awk 'NR > 1 && !/^#/ { exit } NR > 1 { sub(/^# ?/, ""); print }' "${BASH_SOURCE[0]}"; }
 need_value() { [[ $# -ge 2 && -n "$2" ]] || { echo "quickstart.sh: error: $1 needs a value" >&2; exit 2; }; }
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -103,8 +104,7 @@ read -r -a METHOD_LIST <<< "$METHODS"
 if (( ${#METHOD_LIST[@]} == 0 )); then echo "quickstart.sh: error: --methods is empty" >&2; exit 2; fi
 for name in "${METHOD_LIST[@]}"; do
     if ! config_of "$name" > /dev/null; then
-        echo "quickstart.sh: error: unknown method '$name' in --methods (expected any of: sup-only semibevseg" \
-             "pi-model mean-teacher cps unimatch)" >&2
+        echo "quickstart.sh: error: unknown method '$name' in --methods (expected any of: $KNOWN_METHODS)" >&2
         exit 2
     fi
 done

@@ -24,8 +24,8 @@ def test_supervised_loss_is_one_network_labeled_loss() -> None:
 
 
 def test_unlabeled_terms_of_every_method_and_none_of_sup_only() -> None:
-    assert analyze_logs.consistency_keys([SUP_ONLY]) == []
-    assert analyze_logs.consistency_keys([SEMI]) == ['loss_feature_consistency', 'loss_seg_consistency']
-    assert analyze_logs.consistency_keys([CPS]) == ['loss_cps_1', 'loss_cps_2']
-    assert analyze_logs.consistency_keys([UNIMATCH]) == ['loss_feature_perturbation', 'loss_strong_view_1',
-                                                         'loss_strong_view_2']
+    assert analyze_logs.unlabeled_loss_keys([SUP_ONLY]) == []
+    assert analyze_logs.unlabeled_loss_keys([SEMI]) == ['loss_feature_consistency', 'loss_seg_consistency']
+    assert analyze_logs.unlabeled_loss_keys([CPS]) == ['loss_cps_1', 'loss_cps_2']
+    assert analyze_logs.unlabeled_loss_keys([UNIMATCH]) == ['loss_feature_perturbation', 'loss_strong_view_1',
+                                                            'loss_strong_view_2']

@@ -72,24 +72,30 @@ def load_scalars(work_dir: str) -> Tuple[Records, Records]:
             [r for _, r in sorted({r['iter']: r for r in val}.items())])
 
 
+def _supervised_network(key: str) -> str:
+    """The network a supervised loss term belongs to (``sup_loss_dice`` -> ``sup``, ``sup_1_loss_bce`` ->
+    ``sup_1``), or ``''`` for any other key; semi-supervised runs log their labeled terms as ``sup_*``."""
+    return key[:key.index('_loss')] if key.startswith('sup_') and '_loss' in key else ''
+
+
 def supervised_loss(record: dict) -> float:
     """The supervised loss of a training record, comparable across methods: ``loss`` of a supervised run;
     the sum of the ``sup_loss*`` terms of a semi-supervised one; with several networks (CPS:
     ``sup_1_loss*``, ``sup_2_loss*``), the mean over networks of their sums."""
     per_network = {}
     for key, value in record.items():
-        if key.startswith('sup_') and '_loss' in key:
-            network = key[:key.index('_loss')]
+        network = _supervised_network(key)
+        if network:
             per_network[network] = per_network.get(network, 0.0) + float(value)
     if per_network:
         return sum(per_network.values()) / len(per_network)
     return float(record.get('loss', math.nan))
 
 
-def consistency_keys(records: Records) -> List[str]:
-    """Loss keys of the unlabeled terms: every ``loss_*`` of a run whose supervised terms are ``sup_*``
-    (consistency, cross pseudo-supervision, strong views, feature perturbation)."""
-    return sorted({key for record in records if any(k.startswith('sup_') for k in record)
+def unlabeled_loss_keys(records: Records) -> List[str]:
+    """Loss keys of the unlabeled terms: every ``loss_*`` of a semi-supervised record (one with ``sup_*``
+    terms): consistency, cross pseudo-supervision, strong views, feature perturbation."""
+    return sorted({key for record in records if any(_supervised_network(k) for k in record)
                    for key in record if key.startswith('loss_')})
 
 
@@ -110,8 +116,8 @@ def plot_curves(runs: Dict[str, Tuple[Records, Records]], out: str, title: str =
     Returns:
         The plotted series names (``run: key``).
     """
-    has_consistency = any(consistency_keys(train) for train, _ in runs.values())
-    columns = 3 if has_consistency else 2
+    has_unlabeled = any(unlabeled_loss_keys(train) for train, _ in runs.values())
+    columns = 3 if has_unlabeled else 2
     figure = Figure(figsize=(5.2 * columns, 4.0), dpi=100)
     axes = [figure.add_subplot(1, columns, i + 1) for i in range(columns)]
     plotted = []
@@ -119,8 +125,8 @@ def plot_curves(runs: Dict[str, Tuple[Records, Records]], out: str, title: str =
         if train:
             axes[0].plot([r['iter'] for r in train], [supervised_loss(r) for r in train], label=name)
             plotted.append(f'{name}: supervised loss')
-        if has_consistency:
-            for key in consistency_keys(train):
+        if has_unlabeled:
+            for key in unlabeled_loss_keys(train):
                 points = [(r['iter'], r[key]) for r in train if key in r and r[key] > 0]
                 if points:
                     axes[1].plot(*zip(*points), label=f'{name} {key}')
@@ -134,7 +140,7 @@ def plot_curves(runs: Dict[str, Tuple[Records, Records]], out: str, title: str =
                 plotted.append(f'{name}: {key}')
     axes[0].set_title('supervised loss (labeled batch)')
     axes[-1].set_title('validation mIoU (%)')
-    if has_consistency:
+    if has_unlabeled:
         axes[1].set_title('unlabeled losses (weighted)')
         if any(axes[1].get_lines()):
             axes[1].set_yscale('log')
