@@ -2,14 +2,16 @@
 
 Examples:
     python tools/create_data.py synthetic --out-dir data/synthetic-nuscenes
+    python tools/create_data.py synthetic --out-dir data/synthetic-3way --scenes 24 --val-scenes 3 --test-scenes 3
     python tools/create_data.py nuscenes --root-path data/synthetic-nuscenes --version v1.0-mini \
         --out-dir data/synthetic-nuscenes
     python tools/create_data.py nuscenes --root-path data/nuscenes --version v1.0-trainval \
         --out-dir data/nuscenes --workers 8
 
 nuscenes writes <out-dir>/bev_labels/<sample_data token>.png and <out-dir>/semibevseg_infos_{train,val}.json
-for the scenes of <root-path>/semibevseg_split.json if present, else PON's split; paths in the info files are
-relative to --root-path, so --out-dir is usually the dataroot itself. A killed run started again with the
+(plus semibevseg_infos_test.json when the split has test scenes, e.g. a synthetic world generated with
+--test-scenes) for the scenes of <root-path>/semibevseg_split.json if present, else PON's split; paths in the
+info files are relative to --root-path, so --out-dir is usually the dataroot itself. A killed run started again with the
 same arguments skips the labels already written and ends with identical output.
 """
 import argparse
@@ -29,6 +31,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     synthetic.add_argument('--out-dir', required=True, help='dataroot to write')
     synthetic.add_argument('--scenes', type=int, default=None, help='number of scenes')
     synthetic.add_argument('--samples-per-scene', type=int, default=None, help='keyframes per scene')
+    synthetic.add_argument('--val-scenes', type=int, default=None,
+                           help='validation scenes of the split (default: a quarter of the non-test scenes)')
+    synthetic.add_argument('--test-scenes', type=int, default=0,
+                           help='held-out test scenes, the last ones (default 0: a train / val split only)')
     synthetic.add_argument('--seed', type=int, default=0)
     synthetic.add_argument('--workers', type=int, default=1)
     synthetic.add_argument('--version', default='v1.0-mini', help='table folder name')
@@ -50,7 +56,8 @@ def create_synthetic(args: argparse.Namespace) -> None:
     summary = generate_synthetic_world(
         args.out_dir, args.scenes if args.scenes is not None else DEFAULT_SCENES,
         args.samples_per_scene if args.samples_per_scene is not None else DEFAULT_SAMPLES_PER_SCENE,
-        seed=args.seed, workers=args.workers, version=args.version)
+        seed=args.seed, workers=args.workers, version=args.version, val_scenes=args.val_scenes,
+        test_scenes=args.test_scenes)
     print(json.dumps(summary, indent=2, default=str))
 
 

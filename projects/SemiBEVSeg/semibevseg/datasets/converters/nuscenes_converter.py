@@ -26,7 +26,7 @@ from .nuscenes_inputs import (box_bottom_footprints, box_label_channel, camera_c
                               load_lidar_points, load_scene_split, sensor_to_map)
 
 LABEL_DIR_NAME = 'bev_labels'
-SPLITS = ('train', 'val')
+SPLITS = ('train', 'val', 'test')  # 'test' only where the scene split holds test scenes
 
 
 def info_file_path(out_dir: str, split: str) -> str:
@@ -124,8 +124,8 @@ def convert_sample_task(task: dict, renderer: Optional[BEVLabelRenderer] = None)
 def _build_plan(nusc, split_scenes: Dict[str, List[str]], root_path: str,
                 label_dir: str) -> Tuple[List[dict], Dict[str, List[dict]], Dict[str, int]]:
     """Tasks for every keyframe of the split's scenes, the info items per split, scenes per split."""
-    scene_split = {name: split for split in SPLITS for name in split_scenes[split]}
-    tasks, items, num_scenes = [], {split: [] for split in SPLITS}, {split: 0 for split in SPLITS}
+    scene_split = {name: split for split in split_scenes for name in split_scenes[split]}
+    tasks, items, num_scenes = [], {split: [] for split in split_scenes}, {split: 0 for split in split_scenes}
     for scene in nusc.scene:
         split = scene_split.get(scene['name'])
         if split is None:
@@ -172,7 +172,9 @@ def _prepare_label_dir(label_dir: str, stamp: dict) -> None:
 
 def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 1, protocol: str = 'exact',
                      grid: BEVGrid = BEVGrid(), progress: bool = True) -> dict:
-    """Write ``<out_dir>/bev_labels/<token>.png`` for every camera keyframe and the train/val info files.
+    """Write ``<out_dir>/bev_labels/<token>.png`` for every camera keyframe and the info files.
+
+    One info file per split of the scene split: train and val, plus test when the split has test scenes.
 
     Args:
         root_path: nuScenes dataroot (tables under ``<root_path>/<version>``).
@@ -229,7 +231,7 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
                     label_protocol=protocol, scene_split=osp.basename(split_path))
     summary = dict(version=version, label_protocol=protocol, written=written, already_present=present, splits={},
                    seconds=dict(setup=labels_start - start, labels=labels_seconds, labels_cpu=labels_cpu_seconds))
-    for split in SPLITS:
+    for split in (name for name in SPLITS if name in split_scenes):
         path = info_file_path(out_dir, split)
         write_json_atomic(path, dict(metainfo=dict(metainfo, split=split), data_list=items[split]))
         summary['splits'][split] = dict(

@@ -50,7 +50,12 @@ def load_scene_split(dataroot: str) -> Tuple[Dict[str, List[str]], str]:
     """The scene split to convert: ``<dataroot>/semibevseg_split.json`` if present, else PON's.
 
     Returns:
-        ``({'train': [...], 'val': [...]}, path of the split file)``.
+        ``({'train': [...], 'val': [...]}, path of the split file)``, plus ``'test': [...]`` when the file
+        has a non-empty ``test`` list (held-out scenes, e.g. a synthetic world made with ``--test-scenes``).
+
+    Raises:
+        ValueError: ``train`` / ``val`` (or a present ``test``) is not a list, or a scene is in two splits;
+            the message names the file, the split and the scene.
     """
     path = osp.join(dataroot, DATAROOT_SPLIT_NAME)
     if not osp.isfile(path):
@@ -60,7 +65,18 @@ def load_scene_split(dataroot: str) -> Tuple[Dict[str, List[str]], str]:
     for name in ('train', 'val'):
         if not isinstance(split.get(name), list):
             raise ValueError(f'scene split {path} needs a list of scene names under {name!r}')
-    return {'train': list(split['train']), 'val': list(split['val'])}, path
+    if 'test' in split and not isinstance(split['test'], list):
+        raise ValueError(f'scene split {path}: {"test"!r} must be a list of scene names, got {split["test"]!r}')
+    scenes = {'train': list(split['train']), 'val': list(split['val'])}
+    if split.get('test'):
+        scenes['test'] = list(split['test'])
+    seen: Dict[str, str] = {}
+    for name, names in scenes.items():
+        for scene in names:
+            if scene in seen:
+                raise ValueError(f'scene split {path}: scene {scene!r} is in both {seen[scene]!r} and {name!r}')
+            seen[scene] = name
+    return scenes, path
 
 
 def quaternions_to_matrices(quaternions: np.ndarray) -> np.ndarray:

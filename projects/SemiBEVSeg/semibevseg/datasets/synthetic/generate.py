@@ -101,17 +101,47 @@ def _thread_count() -> int:
         return 0
 
 
-def scene_split(scene_names: List[str]) -> Dict[str, List[str]]:
-    """First ``TRAIN_FRACTION`` of the scenes for training, the rest (at least one if possible) for validation."""
-    num_train = int(round(TRAIN_FRACTION * len(scene_names)))
-    if len(scene_names) > 1:
-        num_train = min(max(num_train, 1), len(scene_names) - 1)
-    return dict(train=scene_names[:num_train], val=scene_names[num_train:])
+def scene_split(scene_names: List[str], val_scenes: Optional[int] = None,
+                test_scenes: int = 0) -> Dict[str, List[str]]:
+    """Split scenes in order: training first, then validation, then (optionally) test scenes.
+
+    Args:
+        scene_names: All scene names, in scene order.
+        val_scenes: Number of validation scenes; ``None``: the last ``1 - TRAIN_FRACTION`` of the scenes not
+            held out for test (at least one if possible), the split of the default world.
+        test_scenes: Number of held-out test scenes (the last ones); 0: no ``test`` entry at all, so a
+            world generated without test scenes has the same split file as before test scenes existed.
+
+    Returns:
+        ``{'train': [...], 'val': [...]}`` plus ``'test': [...]`` when ``test_scenes > 0``.
+
+    Raises:
+        ValueError: a negative count, or counts that leave no training scene (the message gives them).
+    """
+    if test_scenes < 0 or (val_scenes is not None and val_scenes < 0):
+        raise ValueError(f'val_scenes and test_scenes must not be negative, got {val_scenes} and {test_scenes}')
+    if test_scenes >= len(scene_names):
+        raise ValueError(f'{len(scene_names)} scenes leave no training scene with test_scenes={test_scenes}')
+    pool = scene_names[:len(scene_names) - test_scenes] if test_scenes else list(scene_names)
+    if val_scenes is None:
+        num_train = int(round(TRAIN_FRACTION * len(pool)))
+        if len(pool) > 1:
+            num_train = min(max(num_train, 1), len(pool) - 1)
+    else:
+        num_train = len(pool) - val_scenes
+    if num_train < 1:
+        raise ValueError(f'{len(scene_names)} scenes leave no training scene with val_scenes={val_scenes} and '
+                         f'test_scenes={test_scenes}')
+    split = dict(train=pool[:num_train], val=pool[num_train:])
+    if test_scenes:
+        split['test'] = scene_names[len(scene_names) - test_scenes:]
+    return split
 
 
 def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
                              samples_per_scene: int = DEFAULT_SAMPLES_PER_SCENE, seed: int = 0, workers: int = 1,
-                             version: str = 'v1.0-mini', render_scale: float = DEFAULT_RENDER_SCALE) -> dict:
+                             version: str = 'v1.0-mini', render_scale: float = DEFAULT_RENDER_SCALE,
+                             val_scenes: Optional[int] = None, test_scenes: int = 0) -> dict:
     """Write a synthetic nuScenes-format dataroot that the unmodified nuscenes-devkit loads.
 
     Args:
@@ -122,6 +152,8 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
         workers: Worker processes rendering keyframes in parallel.
         version: Table directory name (``NuScenes(version=...)``).
         render_scale: Fraction of 1600 x 900 at which images are rendered before upsampling.
+        val_scenes: Validation scenes of the split (``None``: a quarter of the non-test scenes).
+        test_scenes: Held-out test scenes, the last ones (0: the split has no ``test`` entry).
 
     Returns:
         Summary dict: dataroot, version, seed, locations, counts per table, split sizes and split file.
@@ -134,6 +166,8 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
     if not version or os.sep in version:
         raise ValueError(f'version must be a plain directory name such as v1.0-mini, got {version!r}')
     config = WorldConfig(num_scenes=num_scenes, samples_per_scene=samples_per_scene, seed=seed)
+    # Refuse impossible split counts before rendering anything.
+    scene_split([f'{index}' for index in range(num_scenes)], val_scenes, test_scenes)
     world = _WORLD = SyntheticWorld(config)   # forked workers inherit it
     os.makedirs(out_dir, exist_ok=True)
     remove_temporaries(out_dir)
@@ -169,7 +203,7 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
                           map_expansion_json(layout, seed))
     tables = build_tables(world, lidar_stats)
     write_tables(table_root, tables)
-    split = scene_split([world.scene_name(s) for s in range(num_scenes)])
+    split = scene_split([world.scene_name(s) for s in range(num_scenes)], val_scenes, test_scenes)
     split_path = os.path.join(out_dir, SPLIT_FILENAME)
     atomic_write_bytes(split_path, json.dumps(split, indent=2).encode())
     return dict(dataroot=os.path.abspath(out_dir), version=version, seed=seed, locations=list(world.layouts),
