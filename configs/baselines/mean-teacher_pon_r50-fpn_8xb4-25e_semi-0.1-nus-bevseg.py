@@ -1,7 +1,7 @@
 # Mean Teacher (Tarvainen & Valpola, NeurIPS 2017) extended to BEV, the paper's baseline, at 10 % labels:
 # the Semi-BEVseg config with the segmentation consistency only (weight 2e-3), no BEV-feature consistency
-# and no conjoint rotation. The teacher (EMA, decay 0.999) sees the unlabeled image with its own K, the
-# student its horizontal flip with the flipped K; both are evaluated, the teacher is the one reported.
+# and no conjoint rotation. The teacher (EMA, decay ramped up to 0.999) sees the unlabeled image with its
+# own K, the student its horizontal flip with the flipped K; both are evaluated, the teacher is reported.
 # This config is also the data and schedule base of the other baselines (Pi-Model, CPS, UniMatch).
 _base_ = ['../semibevseg/semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
 

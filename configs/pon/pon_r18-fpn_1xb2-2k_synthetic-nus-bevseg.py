@@ -1,6 +1,6 @@
 # PON sized for a 2-core CPU on the synthetic world: the same architecture (GroupNorm ResNet + FPN P3-P7,
 # dense-transformer pyramid, GN top-down decoder, Dice head) with a ResNet-18, a 400 x 300 input, half-width
-# FPN and a quarter-width decoder; random initialisation (no ImageNet weights offline), Dice + PON's BCE.
+# FPN and a quarter-width decoder; random initialisation (no ImageNet weights offline), Dice + a class-weighted BCE.
 # Data: see configs/_base_/datasets/synthetic-nus-bevseg.py. Train: python tools/train.py <this config>.
 _base_ = [
     '../_base_/models/pon_r50-fpn.py', '../_base_/datasets/synthetic-nus-bevseg.py',
@@ -24,11 +24,14 @@ model = dict(
     decoder=dict(channels=32),
     # From scratch, soft Dice alone pushes classes the network cannot localise yet to p -> 1 everywhere and
     # the saturated sigmoid then stops learning them (drivable_area stayed at "everywhere" for 1,000
-    # iterations); PON's balanced BCE alongside keeps the probabilities calibrated.
+    # iterations); a class-weighted BCE alongside keeps the probabilities calibrated. It is BCE with the
+    # class_weights list of PON's nuscenes.yml (ClassWeightedBCELoss), not PON's training loss (that is
+    # PONOccupancyLoss: weights sqrt(1 / prior) and 0.001 x a prior term on invalid cells); kept so the CPU
+    # runs stay comparable with the ones already reported.
     head=dict(
         in_channels=64,
         class_priors='nuscenes',
-        loss=[dict(type='BEVDiceLoss', use_valid_mask=True), dict(type='BalancedBCELoss')]))
+        loss=[dict(type='BEVDiceLoss', use_valid_mask=True), dict(type='ClassWeightedBCELoss')]))
 
 train_dataloader = dict(
     dataset=dict(ann_file='semibevseg_infos_train.json', pipeline=train_pipeline))

@@ -36,11 +36,11 @@ model = dict(
         neck=dict(in_channels=[128, 256, 512], out_channels=128),
         view_transformer=dict(in_channels=128, reference_focal_length=315.0),
         decoder=dict(channels=32),
-        # The CPU sup-only config's losses (Dice + PON's balanced BCE; see its comment), so the two compare.
+        # The CPU sup-only config's losses (Dice + class-weighted BCE; see its comment), so the two compare.
         head=dict(
             in_channels=64,
             class_priors='nuscenes',
-            loss=[dict(type='BEVDiceLoss', use_valid_mask=True), dict(type='BalancedBCELoss')])))
+            loss=[dict(type='BEVDiceLoss', use_valid_mask=True), dict(type='ClassWeightedBCELoss')])))
 
 optim_wrapper = dict(type='OptimWrapper', optimizer=dict(type='Adam', lr=1e-3), clip_grad=dict(max_norm=10.0))
 param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=2000, milestones=[1500], gamma=0.5)]
@@ -50,6 +50,7 @@ default_hooks = dict(
     checkpoint=dict(interval=500, max_keep_ckpts=2))
 log_processor = dict(window_size=10)
 
-# The EMA horizon follows the short CPU schedule: decay 0.999 from a random start would leave 0.999^2000
-# = 13 % of the initialisation in the teacher after 2,000 iterations; decay 0.99 averages the last ~100.
-custom_hooks = [dict(type='mmdet.MeanTeacherHook', momentum=0.01, interval=1, skip_buffer=False)]
+# The reference's EMA ramp (running mean of the student first), with its ceiling scaled to the short CPU
+# schedule: at 0.999 the teacher would average the last ~1,000 of 2,000 iterations (half the run, across the
+# lr step); at 0.99 it averages the last ~100, the same fraction of this run as 0.999 is of a long one.
+custom_hooks = [dict(type='EMAWarmupMeanTeacherHook', max_decay=0.99, interval=1, skip_buffer=False)]

@@ -1,10 +1,11 @@
-# Semi-BEVseg (Zhu et al., ICRA 2024) with PON at 10 % labels on nuScenes: Mean Teacher (EMA decay 0.999),
-# segmentation consistency (lambda1 = 2e-3) and BEV-feature consistency (lambda2 = 2e-4) between the
-# teacher on an unlabeled image and the student on its horizontal flip, and conjoint rotation (p 0.5,
+# Semi-BEVseg (Zhu et al., ICRA 2024) with PON at 10 % labels on nuScenes: Mean Teacher (EMA decay ramped
+# up to 0.999), segmentation consistency (lambda1 = 2e-3) and BEV-feature consistency (lambda2 = 2e-4) between
+# the teacher on an unlabeled image and the student on its horizontal flip, and conjoint rotation (p 0.5,
 # |alpha| <= 35 deg) on labeled and unlabeled images. Every batch is half labeled, half unlabeled
 # ("8xb4": 8 GPUs x (4 labeled + 4 unlabeled) images); the teacher is evaluated (the student too).
 # Warm start from a supervised checkpoint: --cfg-options load_from=work_dirs/<sup-only run>/iter_N.pth.
-# alpha_max: ConjointRotation is element 3 of both datasets' pipeline, e.g. for 25 deg
+# alpha_max: the sweep at 20 % is ablations/semibevseg-alpha{15,25,45,55}_..._semi-0.2 (entries picked by
+# type); on the command line ConjointRotation is element 3 of both datasets' pipeline, e.g. for 25 deg
 #     --cfg-options train_dataloader.dataset.datasets.0.pipeline.3.alpha_max=25 \
 #                   train_dataloader.dataset.datasets.1.pipeline.3.alpha_max=25
 _base_ = [
@@ -65,8 +66,11 @@ model = dict(
     semi_train_cfg=dict(sup_weight=1.0, freeze_teacher=True),
     semi_test_cfg=dict(predict_on='teacher'))
 
-# EMA over parameters and buffers (the stem has BatchNorm): teacher = 0.999 teacher + 0.001 student.
-custom_hooks = [dict(type='mmdet.MeanTeacherHook', momentum=0.001, interval=1, skip_buffer=False)]
+# EMA over parameters and buffers (the stem has BatchNorm) with the reference's warm-up ramp: after update t
+# teacher = a_t teacher + (1 - a_t) student, a_t = min(1 - 1/(t + 1), 0.999), so the teacher is the running
+# mean of all student weights for its first 999 updates, then an EMA of decay 0.999 (t follows the
+# iteration after --resume).
+custom_hooks = [dict(type='EMAWarmupMeanTeacherHook', max_decay=0.999, interval=1, skip_buffer=False)]
 
 default_hooks = dict(
     checkpoint=dict(by_epoch=False, interval=_base_.iters_per_epoch, save_last=True,

@@ -35,9 +35,9 @@ def test_schedule_and_teacher_horizon_follow_the_shorter_run(data_root: str) -> 
                                           cfg_options={'randomness.seed': 3})
     assert (cfg.train_cfg.max_iters, cfg.train_cfg.val_interval, cfg.randomness.seed) == (200, 50, 3)
     assert cfg.param_scheduler[0].milestones == [150] and cfg.param_scheduler[0].end == 200  # 1500 / 2000 of it
-    teacher_hook = next(hook for hook in cfg.custom_hooks if hook.type == 'mmdet.MeanTeacherHook')
-    # 1 - (1 - 0.01) ** (2000 / 200): the teacher averages the same fraction of the run.
-    assert teacher_hook.momentum == pytest.approx(1 - 0.99**10)
+    (teacher_hook, ) = [hook for hook in cfg.custom_hooks if hook.type == 'EMAWarmupMeanTeacherHook']
+    # 0.99 ** (2000 / 200): the ramp's ceiling makes the teacher average the same fraction of the run.
+    assert teacher_hook.max_decay == pytest.approx(0.99**10) and 'momentum' not in teacher_hook
     assert all(root == data_root + '/' for root in (cfg.val_dataloader.dataset.data_root,
                                                      *(d.data_root for d in cfg.train_dataloader.dataset.datasets)))
     assert cfg.default_hooks.checkpoint.interval == 50 and cfg.default_hooks.logger.log_metric_by_epoch is False
@@ -52,3 +52,12 @@ def test_methods_without_a_teacher_hook_get_the_panels_hook(data_root: str) -> N
 def test_bad_schedule_is_refused(data_root: str) -> None:
     with pytest.raises(ValueError, match='1 <= val_interval <= max_iters'):
         quickstart_config.derive_config(SEMI_CONFIG, data_root, max_iters=10, val_interval=20, vis_interval=1)
+
+
+def test_a_constant_decay_mean_teacher_hook_is_scaled_the_same_way() -> None:
+    hook = dict(type='mmdet.MeanTeacherHook', momentum=0.01)
+    quickstart_config.scale_ema_horizon(hook, 10.0)
+    assert hook['momentum'] == pytest.approx(1 - 0.99**10)
+    other = dict(type='BEVSegVisualizationHook', interval=3)
+    quickstart_config.scale_ema_horizon(other, 10.0)
+    assert other == dict(type='BEVSegVisualizationHook', interval=3)

@@ -8,9 +8,13 @@ tool writes the resolved config it runs (into the report folder, so the run is r
   ``milestones`` scaled by the same factor;
 - checkpoints every validation (and the last one), logging at most every ``val_interval / 2`` iterations,
   validation metrics logged at their iteration (``log_metric_by_epoch=False``);
-- the ``mmdet.MeanTeacherHook`` momentum ``m`` raised to ``1 - (1 - m) ** (old_iters / max_iters)``, so the
-  teacher averages the same fraction of the (shorter) run: at 0.001 over 2,000 iterations a 150-iteration
-  run would leave the teacher ~86 % at its initial weights and its evaluation would measure the init;
+- the EMA teacher's horizon scaled to the shorter run, so the teacher averages the same fraction of it:
+  ``EMAWarmupMeanTeacherHook`` keeps its ramp ``min(1 - 1/(t + 1), max_decay)`` (it follows the iteration,
+  so it needs no change) and its ceiling becomes ``max_decay ** (old_iters / max_iters)`` (0.99 over 2,000
+  iterations -> 0.904 over 200: the last ~10 iterations, 5 % of the run as before; unscaled, the last ~100
+  would be half of the short run);
+  a constant-decay ``mmdet.MeanTeacherHook`` gets ``momentum`` ``1 - (1 - m) ** (old_iters / max_iters)``
+  (the same decay scaled: at 0.001 a 150-iteration run would leave the teacher ~86 % at its initial weights);
 - a ``BEVSegVisualizationHook`` (unless the config has one) drawing every ``--vis-interval`` val batches;
 - optionally the dataloader worker count, and subsets of ``--val-samples`` validation and
   ``--test-samples`` test images spread evenly over the split (every validation image costs a forward pass
@@ -51,6 +55,19 @@ def replace_data_roots(node: Any, data_root: str) -> int:
     return count
 
 
+def scale_ema_horizon(hook: dict, factor: float) -> None:
+    """Raise an EMA teacher hook's decay to the power ``factor = old_iters / new_iters`` (other hooks: as is).
+
+    The EMA horizon ``1 / (1 - decay)`` then shrinks by about ``factor``, i.e. covers the same fraction of
+    the shorter run. ``EMAWarmupMeanTeacherHook``: its ceiling ``max_decay``, the ramp itself unchanged;
+    ``mmdet.MeanTeacherHook``: its constant decay ``1 - momentum``.
+    """
+    if hook.get('type') == 'EMAWarmupMeanTeacherHook':
+        hook['max_decay'] = hook.get('max_decay', 0.999) ** factor
+    elif hook.get('type') in ('mmdet.MeanTeacherHook', 'MeanTeacherHook'):
+        hook['momentum'] = 1 - (1 - hook.get('momentum', 0.001)) ** factor
+
+
 def shorten_schedule(cfg: Config, max_iters: int, val_interval: int) -> None:
     """New ``max_iters`` / ``val_interval``; LR milestones and ends scale with the iteration count."""
     train_cfg = cfg.get('train_cfg')
@@ -60,8 +77,7 @@ def shorten_schedule(cfg: Config, max_iters: int, val_interval: int) -> None:
     old_iters = train_cfg['max_iters']
     train_cfg.max_iters, train_cfg.val_interval = max_iters, val_interval
     for hook in cfg.get('custom_hooks') or []:
-        if hook.get('type') in ('mmdet.MeanTeacherHook', 'MeanTeacherHook'):
-            hook['momentum'] = 1 - (1 - hook.get('momentum', 0.001)) ** (old_iters / max_iters)
+        scale_ema_horizon(hook, old_iters / max_iters)
     schedulers = cfg.get('param_scheduler') or []
     for scheduler in schedulers if isinstance(schedulers, list) else [schedulers]:
         if scheduler.get('by_epoch', True):

@@ -37,7 +37,7 @@ def test_loss_key_follows_the_loss_and_shapes_are_checked() -> None:
     labels = torch.rand(2, 14, 4, 4) > 0.5
     valid = torch.ones(2, 1, 4, 4, dtype=torch.bool)
     dice = DiceBEVHead(in_channels=4)
-    bce = DiceBEVHead(in_channels=4, loss=dict(type='BalancedBCELoss'))
+    bce = DiceBEVHead(in_channels=4, loss=dict(type='ClassWeightedBCELoss'))
     logits = torch.randn(2, 14, 4, 4, requires_grad=True)
     assert set(dice.loss(logits, labels, valid)) == {'loss_dice'}
     assert set(bce.loss(logits, labels, valid)) == {'loss_bce'}
@@ -46,7 +46,7 @@ def test_loss_key_follows_the_loss_and_shapes_are_checked() -> None:
 
 
 def test_several_losses_are_summed_terms_of_the_loss_dict() -> None:
-    head = DiceBEVHead(in_channels=4, loss=[dict(type='BEVDiceLoss'), dict(type='BalancedBCELoss')])
+    head = DiceBEVHead(in_channels=4, loss=[dict(type='BEVDiceLoss'), dict(type='ClassWeightedBCELoss')])
     labels = torch.rand(2, 14, 4, 4) > 0.5
     valid = torch.ones(2, 1, 4, 4, dtype=torch.bool)
     logits = torch.randn(2, 14, 4, 4)
@@ -64,7 +64,7 @@ def test_dice_alone_rewards_uniform_confidence_and_bce_does_not() -> None:
     labels[:, :, :2] = True  # 20 % positives
     valid = torch.ones(1, 1, 10, 10, dtype=torch.bool)
     dice = DiceBEVHead(in_channels=4).loss_modules[0]
-    bce = DiceBEVHead(in_channels=4, loss=dict(type='BalancedBCELoss', class_weights=[1.0] * 14)).loss_modules[0]
+    bce = DiceBEVHead(in_channels=4, loss=dict(type='ClassWeightedBCELoss', class_weights=[1.0] * 14)).loss_modules[0]
     uniform = [torch.full((1, 14, 10, 10), torch.logit(torch.tensor(q)).item()) for q in (0.2, 0.6, 0.99)]
     dice_values = [dice(x, labels, valid).item() for x in uniform]
     bce_values = [bce(x, labels, valid).item() for x in uniform]

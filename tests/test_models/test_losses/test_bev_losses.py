@@ -1,11 +1,11 @@
-"""Soft Dice and PON's balanced BCE against hand-written formulas."""
+"""Soft Dice and the class-weighted BCE against hand-written formulas."""
 import math
 
 import pytest
 import torch
 import torch.nn.functional as F
 
-from projects.SemiBEVSeg.semibevseg.models.losses import BalancedBCELoss, BEVDiceLoss
+from projects.SemiBEVSeg.semibevseg.models.losses import ClassWeightedBCELoss, BEVDiceLoss
 
 
 def batch(seed: int = 0):
@@ -43,30 +43,30 @@ def test_perfect_prediction_has_near_zero_dice_loss() -> None:
     assert BEVDiceLoss()(logits, labels, valid).item() < 1e-4
 
 
-def test_balanced_bce_matches_pon_formula() -> None:
+def test_class_weighted_bce_matches_the_weighted_bce_formula() -> None:
     logits, labels, valid = batch()
     weights = torch.tensor([2.0, 5.0, 1.5])
     w = ((weights.view(1, -1, 1, 1) - 1) * labels.float() + 1) * valid.float()
     expected = F.binary_cross_entropy_with_logits(logits, labels.float(), w)
-    loss = BalancedBCELoss(class_weights=weights.tolist())(logits, labels, valid)
+    loss = ClassWeightedBCELoss(class_weights=weights.tolist())(logits, labels, valid)
     assert loss.item() == pytest.approx(expected.item(), rel=1e-6)
 
 
 def test_uncertainty_term_is_zero_at_half_probability_on_invalid_cells() -> None:
     logits, labels, valid = batch()
     logits = torch.where(valid.expand_as(logits), logits, torch.zeros_like(logits))
-    with_term = BalancedBCELoss(class_weights=[1.0] * 3, uncertainty_weight=0.5)(logits, labels, valid)
-    without = BalancedBCELoss(class_weights=[1.0] * 3)(logits, labels, valid)
+    with_term = ClassWeightedBCELoss(class_weights=[1.0] * 3, uncertainty_weight=0.5)(logits, labels, valid)
+    without = ClassWeightedBCELoss(class_weights=[1.0] * 3)(logits, labels, valid)
     assert with_term.item() == pytest.approx(without.item(), abs=1e-6)
     confident = torch.where(valid.expand_as(logits), logits, torch.full_like(logits, 8.0))
-    extra = BalancedBCELoss(class_weights=[1.0] * 3, uncertainty_weight=1.0)(confident, labels, valid)
+    extra = ClassWeightedBCELoss(class_weights=[1.0] * 3, uncertainty_weight=1.0)(confident, labels, valid)
     p = torch.sigmoid(torch.tensor(8.0))
     entropy_bits = -(p * p.log() + (1 - p) * (1 - p).log()) / math.log(2)
-    base = BalancedBCELoss(class_weights=[1.0] * 3)(confident, labels, valid)
+    base = ClassWeightedBCELoss(class_weights=[1.0] * 3)(confident, labels, valid)
     assert (extra - base).item() == pytest.approx(1 - entropy_bits.item(), rel=1e-4)
 
 
 def test_class_weight_count_must_match_logits() -> None:
     logits, labels, valid = batch()
     with pytest.raises(ValueError, match='class weights'):
-        BalancedBCELoss(class_weights=[1.0] * 14)(logits, labels, valid)
+        ClassWeightedBCELoss(class_weights=[1.0] * 14)(logits, labels, valid)

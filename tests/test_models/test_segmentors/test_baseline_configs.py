@@ -74,7 +74,7 @@ def test_each_method_is_evaluated_the_way_its_networks_allow(method: str) -> Non
     cfg = nuscenes_config(method, '0.1')
     if method == 'mean-teacher':
         assert cfg.model.type == 'SemiBEVSegmentor' and cfg.model.feature_consistency_loss is None
-        assert [hook['type'] for hook in cfg.custom_hooks] == ['mmdet.MeanTeacherHook']
+        assert [hook['type'] for hook in cfg.custom_hooks] == ['EMAWarmupMeanTeacherHook']
         assert cfg.val_cfg.type == 'mmdet.TeacherStudentValLoop'
         assert cfg.default_hooks.checkpoint.save_best == 'teacher/mIoU'
     else:

@@ -299,12 +299,12 @@ SYNTHETIC_CONFIG = 'configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-s
 
 
 class EMARecorder(Hook):
-    """Checks, after MeanTeacherHook, that teacher = (1 - m) teacher_before + m student_after."""
+    """Checks, after the EMA hook, that teacher = a_t teacher_before + (1 - a_t) student_after (the ramp)."""
 
     priority = 'LOWEST'
 
-    def __init__(self, momentum: float) -> None:
-        self.momentum = momentum
+    def __init__(self, max_decay: float) -> None:
+        self.max_decay = max_decay
         self.deviations, self.log_keys, self.unlabeled_K = [], [], []
 
     def before_train_iter(self, runner, batch_idx: int, data_batch: dict = None) -> None:
@@ -315,8 +315,9 @@ class EMARecorder(Hook):
 
     def after_train_iter(self, runner, batch_idx: int, data_batch: dict = None, outputs: dict = None) -> None:
         teacher, student = runner.model.teacher.state_dict(), runner.model.student.state_dict()
+        decay = min(1 - 1 / (runner.iter + 2), self.max_decay)  # update t = runner.iter + 1
         self.deviations.append(max(
-            (teacher[key] - ((1 - self.momentum) * before + self.momentum * student[key])).abs().max().item()
+            (teacher[key] - (decay * before + (1 - decay) * student[key])).abs().max().item()
             for key, before in self.before.items()))
         self.log_keys.append(set(outputs))
 
@@ -346,8 +347,8 @@ def test_semi_config_trains_with_the_runner_and_evaluates_teacher_and_student(co
     cfg.visualizer.vis_backends = [dict(type='LocalVisBackend')]
     cfg.work_dir = str(tmp_path)
     runner = Runner.from_cfg(cfg)
-    (ema_hook, ) = [hook for hook in cfg.custom_hooks if hook.type == 'mmdet.MeanTeacherHook']
-    recorder = EMARecorder(ema_hook.momentum)
+    (ema_hook, ) = [hook for hook in cfg.custom_hooks if hook.type == 'EMAWarmupMeanTeacherHook']
+    recorder = EMARecorder(ema_hook.max_decay)
     runner.register_hook(recorder)
     runner.train()
 

@@ -1,4 +1,4 @@
-"""1x1 multi-label classifier over the BEV decoder output, trained with soft Dice (or PON's BCE)."""
+"""1x1 multi-label classifier over the BEV decoder output, trained with soft Dice (or a weighted BCE)."""
 import math
 from typing import Dict, Optional, Sequence, Tuple, Union
 
@@ -20,9 +20,9 @@ class DiceBEVHead(BaseModule):
         class_priors: Initialise the classifier as PON does (zero weights, bias ``logit(prior)``) with a
             single prior, one per class, or ``'nuscenes'`` for :data:`BEV_CLASS_PRIORS`; ``None`` keeps the
             default initialisation.
-        loss: Loss config (``BEVDiceLoss`` or ``BalancedBCELoss``), or a list of them whose terms are summed
-            (e.g. Dice + BCE: Dice alone drives classes the network cannot yet localise to p -> 1 everywhere,
-            where the sigmoid saturates; the BCE term keeps the probabilities calibrated).
+        loss: Loss config (``BEVDiceLoss``, ``PONOccupancyLoss``, ``ClassWeightedBCELoss``), or a list of them
+            whose terms are summed (e.g. Dice + BCE: Dice alone drives classes the network cannot yet localise
+            to p -> 1 everywhere, where the sigmoid saturates; the BCE term keeps the probabilities calibrated).
         init_cfg: mmengine initialisation config.
     """
 

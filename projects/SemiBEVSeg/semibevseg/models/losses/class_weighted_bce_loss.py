@@ -1,4 +1,15 @@
-"""PON's class-balanced binary cross-entropy with an optional max-entropy term on invalid cells."""
+"""BCE with fixed per-class positive weights (PON's unused config list), and an optional max-entropy term.
+
+Not the loss PON trains with: that is :class:`PONOccupancyLoss`. This one differs in two places:
+
+- the positive weights are a fixed list, by default the ``class_weights`` of PON's
+  ``configs/datasets/nuscenes.yml`` (1.7 ... 44.3), which PON's ``OccupancyCriterion`` ignores (it derives
+  ``sqrt(1 / prior)`` from the class priors instead: 1.5 ... 91.3);
+- its optional term on invalid cells is the max-entropy loss ``1 - mean H(p) / ln 2`` of PON's older,
+  commented-out criterion (``uncertainty_loss``), not the BCE towards the class prior that PON trains with
+  (``prior_uncertainty_loss``); and it is off by default (PON: 0.001 of its own term).
+The BCE term itself has PON's form (positives ``w_c``, negatives 1, invalid cells 0, mean over all cells).
+"""
 import math
 from typing import Optional, Sequence
 
@@ -7,20 +18,21 @@ import torch.nn.functional as F
 from mmdet3d.registry import MODELS
 from torch import nn
 
-# PON's class weights for nuScenes (positives of class c weigh w_c, negatives 1).
+# The class_weights list of PON's configs/datasets/nuscenes.yml (positives of class c weigh w_c, negatives 1).
 PON_NUSCENES_CLASS_WEIGHTS = (1.7, 5.9, 3.3, 4.6, 8.0, 10.3, 10.6, 6.9, 11.8, 30.1, 33.6, 41.2, 44.3, 15.9)
 
 
 @MODELS.register_module()
-class BalancedBCELoss(nn.Module):
+class ClassWeightedBCELoss(nn.Module):
     """Weighted BCE ``mean(w * BCE)`` with ``w = valid * (1 + (w_c - 1) y)``, averaged over all cells.
 
-    Optionally adds PON's uncertainty loss ``1 - mean H(p) / ln 2`` over invalid cells, which drives
-    predictions where nothing is known towards 0.5.
+    Optionally adds the max-entropy loss ``1 - mean H(p) / ln 2`` over invalid cells, which drives
+    predictions where nothing is known towards 0.5. See the module docstring for how this differs from
+    PON's training loss (:class:`PONOccupancyLoss`).
 
     Args:
-        class_weights: Positive-class weights ``w_c``, one per class (PON's nuScenes weights by default).
-        uncertainty_weight: Weight of the uncertainty loss (PON: 0.001; 0 disables it).
+        class_weights: Positive-class weights ``w_c``, one per class (PON's unused nuScenes list by default).
+        uncertainty_weight: Weight of the max-entropy term (0 disables it).
         loss_weight: Multiplier of the BCE term.
         loss_name: Key of the loss in the loss dict.
     """
@@ -46,8 +58,8 @@ class BalancedBCELoss(nn.Module):
             Scalar loss.
         """
         if logits.shape[1] != self.class_weights.numel():
-            raise ValueError(f'BalancedBCELoss has {self.class_weights.numel()} class weights but the logits '
-                             f'have {logits.shape[1]} classes')
+            raise ValueError(f'ClassWeightedBCELoss has {self.class_weights.numel()} class weights but the '
+                             f'logits have {logits.shape[1]} classes')
         labels = labels.to(logits.dtype)
         if valid is None:
             valid = torch.ones_like(logits[:, :1])
