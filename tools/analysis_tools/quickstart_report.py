@@ -29,11 +29,11 @@ from collections import OrderedDict
 from typing import Dict, List, Optional, Sequence
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
-sys.path.insert(0, osp.dirname(osp.abspath(__file__)))  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from analyze_logs import load_scalars, miou_keys, plot_curves  # noqa: E402
+from projects.SemiBEVSeg.semibevseg.experiments.training_curves import (  # noqa: E402
+    load_scalars, miou_keys, plot_curves)
 
 
 class ReportInputError(ValueError):

@@ -8,10 +8,10 @@ from typing import Any, Dict
 LABEL_STAMP_NAME = 'label_protocol.json'
 
 
-def write_json_atomic(path: str, content: Any, indent: int = None) -> None:
-    """Write ``content`` as JSON so that ``path`` is either absent, the old file, or complete.
+def write_text_atomic(path: str, text: str) -> None:
+    """Write ``text`` so that ``path`` is either absent, the old file, or complete.
 
-    The JSON goes to a temporary file in the same directory, which then replaces ``path`` in one
+    The text goes to a temporary file in the same directory, which then replaces ``path`` in one
     ``os.replace`` (atomic on POSIX and Windows within one file system).
     """
     directory = osp.dirname(osp.abspath(path))
@@ -19,13 +19,17 @@ def write_json_atomic(path: str, content: Any, indent: int = None) -> None:
     handle, tmp_path = tempfile.mkstemp(prefix=osp.basename(path) + '.', suffix='.tmp', dir=directory)
     try:
         with os.fdopen(handle, 'w') as stream:
-            json.dump(content, stream, indent=indent, sort_keys=False)
-            stream.write('\n')
+            stream.write(text)
         os.replace(tmp_path, path)
     except BaseException:
         if osp.exists(tmp_path):
             os.remove(tmp_path)
         raise
+
+
+def write_json_atomic(path: str, content: Any, indent: int = None) -> None:
+    """Write ``content`` as JSON (and a newline) atomically, as :func:`write_text_atomic`."""
+    write_text_atomic(path, json.dumps(content, indent=indent, sort_keys=False) + '\n')
 
 
 def load_info_file(path: str) -> Dict[str, Any]:
