@@ -7,9 +7,10 @@ labeled_dataset = dict(_base_.labeled_dataset, ann_file='semibevseg_infos_train_
 unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file='semibevseg_infos_train_unlabeled-0.2.json')
 train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
 
-iters_per_epoch = 4205
+iters_per_epoch = _base_.semi_iters_per_epoch['0.2']
 param_scheduler = [
-    dict(type='MultiStepLR', by_epoch=False, begin=0, end=105125, milestones=[63075], gamma=0.5)
+    dict(type='MultiStepLR', by_epoch=False, begin=0, end=_base_.num_epochs * iters_per_epoch,
+         milestones=[_base_.lr_step_epoch * iters_per_epoch], gamma=0.5)
 ]
-train_cfg = dict(max_iters=105125, val_interval=iters_per_epoch)
+train_cfg = dict(max_iters=_base_.num_epochs * iters_per_epoch, val_interval=iters_per_epoch)
 default_hooks = dict(checkpoint=dict(interval=iters_per_epoch))

@@ -7,9 +7,10 @@ labeled_dataset = dict(_base_.labeled_dataset, ann_file='semibevseg_infos_train_
 unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file='semibevseg_infos_train_unlabeled-0.05.json')
 train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
 
-iters_per_epoch = 4990
+iters_per_epoch = _base_.semi_iters_per_epoch['0.05']
 param_scheduler = [
-    dict(type='MultiStepLR', by_epoch=False, begin=0, end=124750, milestones=[74850], gamma=0.5)
+    dict(type='MultiStepLR', by_epoch=False, begin=0, end=_base_.num_epochs * iters_per_epoch,
+         milestones=[_base_.lr_step_epoch * iters_per_epoch], gamma=0.5)
 ]
-train_cfg = dict(max_iters=124750, val_interval=iters_per_epoch)
+train_cfg = dict(max_iters=_base_.num_epochs * iters_per_epoch, val_interval=iters_per_epoch)
 default_hooks = dict(checkpoint=dict(interval=iters_per_epoch))

@@ -1,0 +1,18 @@
+# Iterations per epoch of Semi-BEVseg's schedule on the PON nuScenes train split (168,048 images of 698
+# scenes), one value per label ratio p, shared by the semi-supervised and the sup-only configs of p.
+# The first int(40 p) keyframes of each scene x 6 cameras are labeled, the rest unlabeled; one epoch is
+# one pass of the global unlabeled batch (8 GPUs x 4 unlabeled = 32 images) over the unlabeled subset:
+#     semi_iters_per_epoch[p] = ceil(num_unlabeled(p) / 32)
+# A run trains num_epochs of them with the lr step after lr_step_epoch. Sup-only at ratio p trains the same
+# number of iterations as the semi run at p (as the reference does), at the same 32 labeled images per
+# iteration (8 GPUs x 4), so the two differ only in the unlabeled half of the semi batch.
+semi_iters_per_epoch = {
+    '0.025': 5121,  # 698 x 1 x 6 = 4,188 labeled, 163,860 unlabeled
+    '0.05': 4990,  # 698 x 2 x 6 = 8,376 labeled, 159,672 unlabeled
+    '0.1': 4728,  # 698 x 4 x 6 = 16,752 labeled, 151,296 unlabeled
+    '0.2': 4205,  # 698 x 8 x 6 = 33,504 labeled, 134,544 unlabeled
+    '0.4': 3158,  # 698 x 16 x 6 = 67,008 labeled, 101,040 unlabeled
+    '0.5': 2634,  # 698 x 20 x 6 = 83,760 labeled, 84,288 unlabeled
+}
+num_epochs = 25
+lr_step_epoch = 15  # lr x0.5 from here on (the reference code; the paper's text says 1e-4 -> 1e-5)
