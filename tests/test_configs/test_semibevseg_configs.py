@@ -3,7 +3,7 @@ import glob
 import os.path as osp
 
 import pytest
-from mmdet3d.registry import MODELS, TRANSFORMS
+from mmdet3d.registry import HOOKS, MODELS, TRANSFORMS
 from mmengine.registry import init_default_scope
 
 import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
@@ -24,6 +24,20 @@ TINY_SEGMENTOR_DELTA = dict(
     head=dict(in_channels=32))
 
 
+COMPONENT_RATIOS = ('0.05', '0.1', '0.2', '0.4')
+PAPER_COMPONENT_ROWS = ('sc', 'sc-fc', 'cr', 'sc-cr')
+ALPHA_SWEEP = (15, 25, 45, 55)  # 35 deg is the method's own config
+TWENTY_PERCENT_ROWS = ('border-zero', 'border-reflect', 'aug-cutout', 'aug-randomerasing', 'aug-bevrotate',
+                       'aug-bevflip', 'pert-colourjitter', 'pert-flip-colourjitter', 'pert-colourjitter-nofc',
+                       'pert-flip-colourjitter-nofc') + tuple(f'alpha{alpha}' for alpha in ALPHA_SWEEP)
+
+
+def step_of(pipeline: list, step_type: str) -> dict:
+    """The one pipeline step of ``step_type`` (the configs select steps by type, not by position)."""
+    (step, ) = [step for step in pipeline if step['type'] == step_type]
+    return step
+
+
 def relative(path: str) -> str:
     return osp.relpath(path, REPO_ROOT)
 
@@ -35,6 +49,12 @@ def test_every_label_ratio_and_the_ablations_are_there() -> None:
     for tag in ('sc', 'fc', 'cr', 'sc-fc', 'sc-cr', 'fc-cr', 'border-zero', 'border-reflect', 'aug-cutout',
                 'aug-randomerasing', 'aug-bevrotate', 'aug-bevflip', 'pert-colourjitter', 'pert-flip-colourjitter'):
         assert f'semibevseg-{tag}_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py' in names
+    # The paper's component rows at its four ratios; its other ablations (and the alpha_max sweep) at 20 %.
+    for ratio in COMPONENT_RATIOS:
+        for tag in PAPER_COMPONENT_ROWS:
+            assert f'semibevseg-{tag}_pon_r50-fpn_8xb4-25e_semi-{ratio}-nus-bevseg.py' in names
+    for tag in TWENTY_PERCENT_ROWS:
+        assert f'semibevseg-{tag}_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py' in names
 
 
 @pytest.mark.parametrize('path', CONFIGS, ids=relative)
@@ -53,10 +73,11 @@ def test_config_builds_its_pipelines_and_semi_model(path: str) -> None:
             TRANSFORMS.build(step)
     assert cfg.val_cfg.type == 'mmdet.TeacherStudentValLoop'
     assert cfg.default_hooks.checkpoint.save_best == 'teacher/mIoU'
-    hooks = [hook for hook in cfg.custom_hooks if hook.type == 'mmdet.MeanTeacherHook']
-    # Decay 0.999 (paper); the CPU-sized synthetic schedule scales the EMA horizon down with it.
-    assert len(hooks) == 1 and hooks[0].momentum == (0.01 if 'synthetic' in path else 0.001)
-    assert not hooks[0].skip_buffer
+    # The reference's ramp up to 0.999; the CPU-sized synthetic schedule scales the EMA horizon down with it.
+    (hook, ) = cfg.custom_hooks
+    assert hook.type == 'EMAWarmupMeanTeacherHook' and hook.interval == 1 and not hook.skip_buffer
+    assert hook.max_decay == (0.99 if 'synthetic' in path else 0.999)
+    HOOKS.build(hook)
     # Every semi-supervised switch is exercised at toy width; the real R50 builds in its own test.
     cfg.merge_from_dict(dict(model=dict(segmentor=TINY_SEGMENTOR_DELTA)))
     model = MODELS.build(cfg.model)
@@ -99,21 +120,73 @@ def test_alpha_max_is_one_cfg_option_per_dataset_away() -> None:
     assert [d.pipeline[3].alpha_max for d in cfg.train_dataloader.dataset.datasets] == [25, 25]
 
 
-def ablation(tag: str):
-    return load_config(osp.join(CONFIG_DIR, 'ablations', f'semibevseg-{tag}_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py'))
+def ablation(tag: str, ratio: str = '0.1'):
+    return load_config(osp.join(CONFIG_DIR, 'ablations',
+                                f'semibevseg-{tag}_pon_r50-fpn_8xb4-25e_semi-{ratio}-nus-bevseg.py'))
 
 
-@pytest.mark.parametrize('tag, seg, feature, rotation', [
-    ('sc', True, False, False), ('fc', False, True, False), ('cr', False, False, True),
-    ('sc-fc', True, True, False), ('sc-cr', True, False, True), ('fc-cr', False, True, True),
-    ('suponly', False, False, False)])
-def test_component_ablation_rows_switch_exactly_their_components(tag, seg, feature, rotation) -> None:
-    cfg = ablation(tag)
+def method(ratio: str):
+    return load_config(osp.join(CONFIG_DIR, f'semibevseg_pon_r50-fpn_8xb4-25e_semi-{ratio}-nus-bevseg.py'))
+
+
+COMPONENT_ROWS = [('sc', True, False, False), ('fc', False, True, False), ('cr', False, False, True),
+                  ('sc-fc', True, True, False), ('sc-cr', True, False, True), ('fc-cr', False, True, True),
+                  ('suponly', False, False, False)]
+
+
+@pytest.mark.parametrize('tag, seg, feature, rotation, ratio', [
+    (*row, ratio) for ratio in COMPONENT_RATIOS for row in COMPONENT_ROWS
+    if ratio == '0.1' or row[0] in PAPER_COMPONENT_ROWS])  # fc, fc-cr, suponly: 10 % extras
+def test_component_ablation_rows_switch_exactly_their_components(tag, seg, feature, rotation, ratio) -> None:
+    cfg, reference = ablation(tag, ratio), method(ratio)
     assert (cfg.model.seg_consistency_loss is not None) == seg
     assert (cfg.model.feature_consistency_loss is not None) == feature
     for dataset in cfg.train_dataloader.dataset.datasets:
         assert dataset.pipeline[3].type == 'ConjointRotation'
         assert dataset.pipeline[3].prob == (0.5 if rotation else 0.0)
+        assert f'-{ratio}.json' in dataset.ann_file
+    # Everything else is the method at that ratio: its schedule, EMA hook and network.
+    assert cfg.train_cfg == reference.train_cfg and cfg.param_scheduler == reference.param_scheduler
+    assert cfg.custom_hooks == reference.custom_hooks and cfg.model.segmentor == reference.model.segmentor
+    assert cfg.model.perturbations == reference.model.perturbations
+
+
+def test_twenty_percent_rows_change_only_their_part() -> None:
+    reference = method('0.2')
+    reference_rotation = step_of(reference.train_dataloader.dataset.datasets[0].pipeline, 'ConjointRotation')
+    for tag in TWENTY_PERCENT_ROWS:
+        cfg = ablation(tag, '0.2')
+        assert cfg.train_cfg == reference.train_cfg and cfg.param_scheduler == reference.param_scheduler
+        assert cfg.custom_hooks == reference.custom_hooks and cfg.model.segmentor == reference.model.segmentor
+        pipelines = [d.pipeline for d in cfg.train_dataloader.dataset.datasets]
+        assert [d.ann_file for d in cfg.train_dataloader.dataset.datasets] == [
+            d.ann_file for d in reference.train_dataloader.dataset.datasets]
+        for pipeline in pipelines:  # the untouched steps stay as they were, in their order
+            assert [step['type'] for step in pipeline if step['type'] not in ('ConjointRotation', 'RandomApply')] \
+                == ['LoadBEVImage', 'LoadBEVLabel', 'Resize3D', 'PackBEVSegInputs']
+        if tag.startswith('border-'):
+            for pipeline in pipelines:
+                rotation = step_of(pipeline, 'ConjointRotation')
+                assert rotation == dict(reference_rotation, border_mode=tag[len('border-'):])
+        elif tag.startswith('alpha'):
+            for pipeline in pipelines:
+                rotation = step_of(pipeline, 'ConjointRotation')
+                assert rotation == dict(reference_rotation, alpha_max=float(tag[len('alpha'):]))
+        elif tag in ('aug-cutout', 'aug-randomerasing'):
+            inner = {'aug-cutout': 'mmdet.CutOut', 'aug-randomerasing': 'mmdet.RandomErasing'}[tag]
+            for pipeline in pipelines:
+                assert 'ConjointRotation' not in [step['type'] for step in pipeline]
+                assert step_of(pipeline, 'RandomApply').transforms[0].type == inner
+        elif tag.startswith('aug-bev'):
+            assert cfg.model.bev_augmentation.type == 'BEVSpaceAugmentation'
+            assert all(step_of(p, 'ConjointRotation').prob == 0.0 for p in pipelines)
+        else:  # perturbations, with and without L_fc
+            types = [p.type for p in cfg.model.perturbations]
+            assert types == (['ColourJitterPerturbation'] if tag.startswith('pert-colourjitter') else
+                             ['HorizontalFlipPerturbation', 'ColourJitterPerturbation'])
+            assert (cfg.model.feature_consistency_loss is None) == tag.endswith('-nofc')
+            assert cfg.model.seg_consistency_loss == reference.model.seg_consistency_loss
+            assert all(step_of(p, 'ConjointRotation') == reference_rotation for p in pipelines)
 
 
 def test_comparison_rows_replace_only_their_part() -> None:

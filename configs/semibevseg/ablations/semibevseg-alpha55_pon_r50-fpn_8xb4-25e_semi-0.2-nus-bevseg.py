@@ -1,0 +1,12 @@
+# alpha_max sensitivity: conjoint rotation with |alpha| <= 55 deg (the method: 35 deg). The sweep
+# 15 / 25 / 35 / 45 / 55 deg; 35 is semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py itself.
+# Otherwise the method at 20 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py);
+# the paper plots this sweep (no numbers printed).
+_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py']
+
+# ConjointRotation selected by type.
+train_pipeline = [dict(step, alpha_max=55.0) if step['type'] == 'ConjointRotation' else step
+                  for step in _base_.train_pipeline]
+labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
+train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))

@@ -1,0 +1,16 @@
+# Augmentation comparison: mmdet RandomErasing (1-5 patches up to 20 % of the image, p 0.5)
+# in place of conjoint rotation, on labeled and unlabeled images.
+# Otherwise the method at 20 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py);
+# the paper runs this ablation at 20 %.
+_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py']
+
+random_erasing = dict(
+    type='RandomApply',
+    prob=0.5,
+    transforms=[dict(type='mmdet.RandomErasing', n_patches=(1, 5), ratio=(0, 0.2))])
+# In place of ConjointRotation (selected by type).
+train_pipeline = [random_erasing if step['type'] == 'ConjointRotation' else step
+                  for step in _base_.train_pipeline]
+labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
+train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
