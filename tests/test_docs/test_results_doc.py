@@ -1,0 +1,33 @@
+"""docs/results.md: every config it names exists, and every paper number it quotes is marked as the paper's."""
+import re
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+RESULTS = REPO_ROOT / 'docs' / 'results.md'
+
+
+def test_every_config_named_in_the_results_page_exists() -> None:
+    text = RESULTS.read_text()
+    names = re.findall(r'`([^`\s]+\.py)`', text)
+    assert len(names) > 60
+    missing = []
+    for name in names:
+        if name.startswith(('tools/', 'projects/')):
+            continue
+        candidates = [REPO_ROOT / name, REPO_ROOT / 'configs' / name,
+                      REPO_ROOT / 'configs' / 'semibevseg' / 'ablations' / name,
+                      REPO_ROOT / 'configs' / '_base_' / 'schedules' / Path(name).name]
+        if not any(path.is_file() for path in candidates):
+            missing.append(name)
+    assert not missing, f'docs/results.md names configs that do not exist: {missing}'
+
+
+def test_paper_tables_are_filled_and_marked() -> None:
+    text = RESULTS.read_text()
+    assert 'could not be read' not in text and 'not reported here' not in text
+    paper_rows = [line for line in text.splitlines() if line.startswith('|') and '(paper)' in line]
+    # mIoU of 6 methods, 24 per-class rows, 3D-to-2D (2), components (6), border (3), augmentation (5),
+    # perturbation (3).
+    assert len(paper_rows) >= 6 + 24 + 2 + 6 + 3 + 5 + 3
+    assert '| 10 % | Semi-BEVseg (paper) | 20.1 | 60.8 |' in text
+    assert '| x |  |  | x |' in text and '17.5 / 19.2 / 21.1 / 22.8 (paper)' in text
