@@ -1,11 +1,12 @@
 from .bev_grid import BEVGrid, flip_bev
-from .camera_geometry import (check_intrinsics, flip_intrinsics, project_to_image, scale_intrinsics,
-                              yaw_homography, yaw_rotation)
+from .camera_geometry import (check_intrinsics, feature_centre_pixel, flip_intrinsics, pixel_to_feature,
+                              project_to_image, scale_intrinsics, yaw_homography, yaw_rotation)
 from .bev_labels import (BEV_CLASS_PRIORS, BEV_CLASSES, BOX_CLASSES, INVALID_BIT, MAP_LAYERS, NUM_BEV_CLASSES,
                          decode_bev_label, encode_bev_label)
 
 __all__ = [
-    'BEVGrid', 'flip_bev', 'check_intrinsics', 'flip_intrinsics', 'project_to_image', 'scale_intrinsics',
+    'BEVGrid', 'flip_bev', 'check_intrinsics', 'feature_centre_pixel', 'flip_intrinsics', 'pixel_to_feature',
+    'project_to_image', 'scale_intrinsics',
     'yaw_homography', 'yaw_rotation', 'BEV_CLASSES', 'BEV_CLASS_PRIORS', 'BOX_CLASSES', 'MAP_LAYERS', 'INVALID_BIT', 'NUM_BEV_CLASSES', 'decode_bev_label',
     'encode_bev_label'
 ]

@@ -4,6 +4,13 @@ Pixel convention (continuous): pixel with integer index ``i`` covers ``[i, i + 1
 at ``u = i + 0.5``; an image of width ``W`` spans ``[0, W]``. This is the convention of
 ``torch.nn.functional.grid_sample(align_corners=False)`` and of ``cv2.resize``, so a resize by ``s``
 scales K's rows exactly and a horizontal flip maps ``u -> W - u`` (``cx' = W - cx``).
+
+Feature levels: a same-padded strided stack (ResNet's stem conv 7x7 s2 p3, max-pool 3x3 s2 p1, the
+stride-2 3x3 p1 and 1x1 s2 convs of its stages, FPN P6 / P7 as 3x3 s2 p1 convs) centres output index
+``j`` of a level with stride ``s`` on input pixel index ``s j``, i.e. on ``u = s j + 0.5``: the first pixel
+of each stride, not the middle ``s (j + 0.5)`` of the span. A level has ``ceil(W / s)`` columns, so the
+last one may reach past the image. :func:`feature_centre_pixel` and :func:`pixel_to_feature` hold this
+convention for columns and rows alike.
 """
 import math
 from typing import Union
@@ -92,3 +99,33 @@ def project_to_image(K: np.ndarray, points: np.ndarray) -> np.ndarray:
     K = np.asarray(K, dtype=np.float64)[:3, :3]
     uvw = np.asarray(points, dtype=np.float64) @ K.T
     return uvw[:, :2] / uvw[:, 2:3]
+
+
+def feature_centre_pixel(index: Union[float, ArrayLike], stride: int) -> Union[float, ArrayLike]:
+    """Continuous input pixel ``s * index + 0.5`` on which feature column (or row) ``index`` is computed.
+
+    Args:
+        index: Feature column or row index (any shape).
+        stride: Input pixels per feature column of the level.
+
+    Returns:
+        Input-pixel coordinate of the same shape.
+    """
+    return stride * index + 0.5
+
+
+def pixel_to_feature(pixel: Union[float, ArrayLike], stride: int) -> Union[float, ArrayLike]:
+    """Continuous feature coordinate of an input pixel coordinate, inverse of :func:`feature_centre_pixel`.
+
+    The result is in the ``grid_sample(align_corners=False)`` frame of the feature map, where index ``j``
+    spans ``[j, j + 1)`` and has its centre at ``j + 0.5``: dividing it by the level's width ``W_l``
+    gives mmcv's deformable-attention location, ``2 f / W_l - 1`` the ``grid_sample`` one.
+
+    Args:
+        pixel: Continuous input-pixel coordinate ``u`` (or ``v``), any shape.
+        stride: Input pixels per feature column of the level.
+
+    Returns:
+        ``(u - 0.5) / s + 0.5``, same shape.
+    """
+    return (pixel - 0.5) / stride + 0.5
