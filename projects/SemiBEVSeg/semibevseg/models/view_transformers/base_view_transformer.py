@@ -37,8 +37,12 @@ class BaseViewTransformer(BaseModule, metaclass=ABCMeta):
         """Lift multi-scale image features into the BEV plane.
 
         Args:
-            features: FPN levels, finest first, each ``B x C x H_l x W_l``; level ``l`` has stride
-                ``img_shape / (H_l, W_l)`` and its column ``j`` is centred at ``u = stride * (j + 0.5)``.
+            features: FPN levels, finest first, each ``B x C x H_l x W_l``. A level of stride ``s`` has
+                ``ceil(H / s) x ceil(W / s)`` cells (more with batch padding) and its column ``j`` (row
+                ``i``) is computed at input pixel ``u = s * j + 0.5`` (``v = s * i + 0.5``), the first
+                pixel of each stride, as same-padded strided convolutions and max-pools place it; see
+                :func:`~semibevseg.structures.pixel_to_feature`. Implementations sample there, so that
+                under a horizontal image flip a cell and its mirror read the same scene point.
             cam2img: ``B x 3 x 3`` intrinsics of the network input (after resize, flip, rotation).
             img_shape: ``(H, W)`` of the network input in pixels (before batch padding).
 

@@ -8,7 +8,7 @@ import torch.nn.functional as F
 from mmdet3d.registry import MODELS
 from torch import nn
 
-from ...structures import BEVGrid
+from ...structures import BEVGrid, pixel_to_feature
 from .base_view_transformer import BaseViewTransformer
 
 
@@ -105,8 +105,9 @@ class DenseTransformer(nn.Module):
     def crop_rows(self, cam2img: torch.Tensor) -> torch.Tensor:
         """First cropped feature row per sample.
 
-        The crop of ``in_height`` rows is centred on ``v = y_mid * fy / z_min + cy`` (continuous
-        feature-row coordinates at this stride), rounded to the nearest row boundary.
+        The crop of ``in_height`` rows is centred on the feature row of ``v = y_mid * fy / z_min + cy``
+        input pixels (:func:`pixel_to_feature`: row ``i`` is computed at ``v = stride * i + 0.5``),
+        rounded to the nearest row boundary.
 
         Args:
             cam2img: ``B x 3 x 3`` intrinsics of the network input.
@@ -114,10 +115,9 @@ class DenseTransformer(nn.Module):
         Returns:
             ``B`` int64 index of the top cropped row (may be negative or past the bottom: zero padding).
         """
-        stride = self.layout.stride
-        fy = cam2img[:, 1, 1].double() / stride
-        cy = cam2img[:, 1, 2].double() / stride
-        v_mid = self.y_mid * fy / self.layout.z_min + cy
+        fy = cam2img[:, 1, 1].double()
+        cy = cam2img[:, 1, 2].double()
+        v_mid = pixel_to_feature(self.y_mid * fy / self.layout.z_min + cy, self.layout.stride)
         return torch.floor(v_mid - self.layout.in_height / 2 + 0.5).long()
 
     def crop(self, feature: torch.Tensor, cam2img: torch.Tensor) -> torch.Tensor:
@@ -138,36 +138,47 @@ class DenseTransformer(nn.Module):
         cropped = torch.gather(feature, 2, index)
         return cropped * inside.view(batch, 1, -1, 1).to(feature.dtype)
 
-    def sampling_grid(self, cam2img: torch.Tensor, feature_width: int) -> torch.Tensor:
-        """Normalised ``grid_sample`` locations of every BEV cell of this band in the polar feature.
-
-        A cell centred at ``(x, z)`` samples image column ``u = fx x / z + cx`` (input pixels), i.e.
-        feature column ``u / stride`` (column ``j`` spans ``[j, j + 1)``), and the depth bin whose centre
-        is ``z``; ``align_corners=False`` normalisation.
+    def image_columns(self, cam2img: torch.Tensor) -> torch.Tensor:
+        """Input pixel ``u = fx x / z + cx`` on which each BEV cell centre ``(x, z)`` of this band projects.
 
         Args:
             cam2img: ``B x 3 x 3``.
-            feature_width: ``W`` columns of the polar feature.
+
+        Returns:
+            ``B x out_depth x X`` float64 continuous pixel coordinates.
+        """
+        fx = cam2img[:, 0, 0].double().view(-1, 1, 1)
+        cx = cam2img[:, 0, 2].double().view(-1, 1, 1)
+        return fx * self.x_centres.view(1, 1, -1) / self.z_centres.view(1, -1, 1) + cx
+
+    def sampling_grid(self, cam2img: torch.Tensor, feature_width: int) -> torch.Tensor:
+        """Normalised ``grid_sample`` locations of every BEV cell of this band in the polar feature.
+
+        A cell centred at ``(x, z)`` samples image column ``u = fx x / z + cx`` (input pixels), i.e. the
+        continuous feature column :func:`pixel_to_feature` ``(u, stride)`` (column ``j`` is computed at
+        ``u = stride * j + 0.5``), and the depth bin whose centre is ``z``; ``align_corners=False``
+        normalisation by the level's own width (``ceil(W / stride)`` columns, not ``W / stride``).
+
+        Args:
+            cam2img: ``B x 3 x 3``.
+            feature_width: ``W_l`` columns of the polar feature.
 
         Returns:
             ``B x out_depth x X x 2`` (last dim: normalised column, normalised depth).
         """
-        fx = cam2img[:, 0, 0].double().view(-1, 1, 1)
-        cx = cam2img[:, 0, 2].double().view(-1, 1, 1)
-        x = self.x_centres.view(1, 1, -1)
-        z = self.z_centres.view(1, -1, 1)
-        u = (fx * x / z + cx) / self.layout.stride  # B x D x X, feature columns
-        grid_u = 2 * u / feature_width - 1
-        depth = (z - self.layout.z_min) / (self.layout.z_max - self.layout.z_min)
+        column = pixel_to_feature(self.image_columns(cam2img), self.layout.stride)  # B x D x X
+        grid_u = 2 * column / feature_width - 1
+        depth = (self.z_centres.view(1, -1, 1) - self.layout.z_min) / (self.layout.z_max - self.layout.z_min)
         grid_z = (2 * depth - 1).expand_as(grid_u)
         return torch.stack([grid_u, grid_z], dim=-1)
 
-    def forward(self, feature: torch.Tensor, cam2img: torch.Tensor) -> torch.Tensor:
+    def forward(self, feature: torch.Tensor, cam2img: torch.Tensor, img_width: int) -> torch.Tensor:
         """Lift one FPN level into its depth band.
 
         Args:
             feature: ``B x C_in x H x W``.
             cam2img: ``B x 3 x 3`` intrinsics of the network input.
+            img_width: Width of the network input in pixels (before batch padding).
 
         Returns:
             ``B x channels x out_depth x X``.
@@ -176,17 +187,21 @@ class DenseTransformer(nn.Module):
         reduced = F.relu(self.norm(self.reduce(cropped)))  # B x C x h x W
         batch, _, _, width = reduced.shape
         polar = self.dense(reduced.flatten(1, 2)).view(batch, self.channels, self.layout.out_depth, width)
-        return self.resample(polar, cam2img)
+        return self.resample(polar, cam2img, img_width)
 
-    def resample(self, polar: torch.Tensor, cam2img: torch.Tensor) -> torch.Tensor:
+    def resample(self, polar: torch.Tensor, cam2img: torch.Tensor, img_width: int) -> torch.Tensor:
         """Polar (depth bin x image column) feature -> Cartesian band of the BEV grid.
 
-        Bilinear in the image column, exact in depth (cell centres are bin centres); cells projecting
-        outside the image get zeros.
+        Bilinear in the image column, exact in depth (cell centres are bin centres). Cells projecting
+        outside the image (``u`` outside ``[0, W]``) get zeros; inside it, cells beyond the outermost
+        computed column centres (``u < 0.5`` or past ``stride * (W_l - 1) + 0.5``) read that column, so
+        the image's border columns are treated alike on both sides (zero padding there would darken
+        up to ``stride - 1`` pixels at the right edge only, and break the flip).
 
         Args:
-            polar: ``B x C x out_depth x W``.
+            polar: ``B x C x out_depth x W_l``.
             cam2img: ``B x 3 x 3``.
+            img_width: Width ``W`` of the network input in pixels.
 
         Returns:
             ``B x C x out_depth x X``.
@@ -194,8 +209,10 @@ class DenseTransformer(nn.Module):
         # Sample in at least float32: a half-precision grid would misplace columns by ~0.05 px.
         dtype = torch.promote_types(polar.dtype, torch.float32)
         grid = self.sampling_grid(cam2img, polar.shape[-1]).to(dtype)
-        bev = F.grid_sample(polar.to(dtype), grid, mode='bilinear', padding_mode='zeros', align_corners=False)
-        return bev.to(polar.dtype)
+        bev = F.grid_sample(polar.to(dtype), grid, mode='bilinear', padding_mode='border', align_corners=False)
+        u = self.image_columns(cam2img)
+        in_image = ((u >= 0) & (u <= img_width)).unsqueeze(1)  # B x 1 x D x X
+        return (bev * in_image.to(dtype)).to(polar.dtype)
 
 
 @MODELS.register_module()
@@ -208,8 +225,8 @@ class PONViewTransformer(BaseViewTransformer):
     Args:
         in_channels: FPN channels.
         out_channels: BEV feature channels (64).
-        strides: FPN strides, finest first; feature column ``j`` of a level is centred at
-            ``u = stride (j + 0.5)`` input pixels.
+        strides: FPN strides, finest first; feature column ``j`` of a level is computed at input pixel
+            ``u = stride * j + 0.5`` (:func:`~semibevseg.structures.pixel_to_feature`).
         reference_focal_length: Focal length (input pixels) the depth bands are designed for.
         y_range: Vertical extent ``(y_min, y_max)`` in metres in the camera frame (y down).
         num_groups: GroupNorm groups in each level.
@@ -238,7 +255,8 @@ class PONViewTransformer(BaseViewTransformer):
         Args:
             features: ``len(strides)`` levels, finest first, each ``B x C x H_l x W_l``.
             cam2img: ``B x 3 x 3`` intrinsics of the network input (each sample its own).
-            img_shape: ``(H, W)`` of the network input (unused: PON's geometry needs only K and strides).
+            img_shape: ``(H, W)`` of the network input (before batch padding): cells projecting outside
+                ``[0, W]`` are zero.
 
         Returns:
             ``B x out_channels x Z x X`` on :attr:`feature_grid`, row 0 nearest.
@@ -247,5 +265,5 @@ class PONViewTransformer(BaseViewTransformer):
             raise ValueError(f'PONViewTransformer expects {len(self.levels)} feature levels (strides '
                              f'{[layout.stride for layout in self.layouts]}), got {len(features)}')
         cam2img = cam2img[:, :3, :3]
-        bands = [level(feature, cam2img) for level, feature in zip(self.levels, features)]
+        bands = [level(feature, cam2img, img_shape[1]) for level, feature in zip(self.levels, features)]
         return torch.cat(bands[::-1], dim=-2)  # nearest (coarsest level) first
