@@ -12,6 +12,7 @@ Examples:
     python benchmarks/train_step.py --step semi --batch-sizes 2   # 2 labeled + 2 unlabeled vs 2 labeled
 """
 import argparse
+import contextlib
 import json
 import os
 import os.path as osp
@@ -44,7 +45,11 @@ def parse_args(argv: List[str] = None) -> argparse.Namespace:
     parser.add_argument('--infer-iters', type=int, default=3, help='timed inference batches')
     parser.add_argument('--step', default='sup', choices=sorted(STEPS), help='which training step to time')
     parser.add_argument('--device', default='auto', choices=['auto', 'cpu', 'cuda'])
-    parser.add_argument('--amp', action='store_true', help='bf16/fp16 autocast (CUDA)')
+    parser.add_argument('--amp', action='store_true',
+                        help='mixed precision through MixedPrecisionOptimWrapper: bfloat16 autocast on a CPU with '
+                        'AMX / AVX512-BF16 and on CUDA (float32 where neither is possible)')
+    parser.add_argument('--amp-dtype', choices=['auto', 'bfloat16', 'float16'], default='auto',
+                        help='with --amp: the autocast dtype (float16: CUDA only, with a loss scaler)')
     parser.add_argument('--threads', type=int, default=None, help='torch CPU threads (default: torch\'s)')
     parser.add_argument('--cfg-options', nargs='+', default=[], help='key=value config overrides')
     parser.add_argument('--out', help='also write the JSON here')
@@ -171,8 +176,11 @@ def run_worker(args: argparse.Namespace) -> dict:
     model = MODELS.build(cfg.model).to(device)  # random weights: speed does not depend on them
     optim_cfg = cfg.optim_wrapper.copy()
     if args.amp:
-        optim_cfg.update(type='AmpOptimWrapper', loss_scale='dynamic')
+        optim_cfg.update(type='MixedPrecisionOptimWrapper', dtype=args.amp_dtype, device_type=device.type)
+    elif optim_cfg.get('type') == 'MixedPrecisionOptimWrapper':
+        optim_cfg.update(dtype='float32')  # without --amp the benchmark times float32, whatever the config says
     optim_wrapper = build_optim_wrapper(model, optim_cfg)
+    precision = getattr(optim_wrapper, 'precision', 'float32')
     step = STEPS[args.step](model, optim_wrapper, batch_size, width, height)
     if device.type == 'cuda':
         torch.cuda.reset_peak_memory_stats(device)
@@ -192,7 +200,8 @@ def run_worker(args: argparse.Namespace) -> dict:
 
     model.eval()
     batch = make_batch(batch_size, width, height, seed=1)
-    with torch.no_grad():
+    inference_autocast = getattr(optim_wrapper, 'autocast', contextlib.nullcontext)
+    with torch.no_grad(), inference_autocast():
         model.test_step(batch)
         synchronize(device)
         start = time.perf_counter()
@@ -202,6 +211,10 @@ def run_worker(args: argparse.Namespace) -> dict:
         infer_time = time.perf_counter() - start
     result = dict(
         batch_size=batch_size,
+        precision=precision,
+        # What the convolution weights really are, whatever the config asked for.
+        channels_last=all(p.is_contiguous(memory_format=torch.channels_last) for p in model.parameters()
+                          if p.dim() == 4),
         seconds_per_iter=float(np.mean(times)),
         seconds_per_iter_median=float(np.median(times)),
         seconds_per_iter_all=[round(t, 4) for t in times],
@@ -225,7 +238,7 @@ def run_in_worker(args: argparse.Namespace, batch_size: int, step: str) -> dict:
     if args.input_size:
         argv += ['--input-size', *map(str, args.input_size)]
     if args.amp:
-        argv.append('--amp')
+        argv += ['--amp', '--amp-dtype', args.amp_dtype]
     if args.cfg_options:
         argv += ['--cfg-options', *args.cfg_options]
     completed = subprocess.run(argv, cwd=REPO_ROOT, capture_output=True, text=True)
@@ -257,7 +270,7 @@ def main() -> None:
                                                            reference['cuda_peak_train_gb'])
         results.append(result)
     report = dict(
-        benchmark='train_step', config=args.config, step=args.step, amp=args.amp,
+        benchmark='train_step', config=args.config, step=args.step, amp=args.amp, amp_dtype=args.amp_dtype,
         input_size=args.input_size, torch=torch.__version__, threads=args.threads or torch.get_num_threads(),
         device=(torch.cuda.get_device_name(0) if torch.cuda.is_available() and args.device != 'cpu'
                 else platform.processor() or platform.machine()),

@@ -19,7 +19,12 @@ from projects.SemiBEVSeg.semibevseg.engine import add_launch_arguments, load_too
 def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description='Train a BEV segmentation model')
     parser.add_argument('config', help='train config file path')
-    parser.add_argument('--amp', action='store_true', help='automatic mixed precision (GPU)')
+    parser.add_argument('--amp', action='store_true',
+                        help='automatic mixed precision: bfloat16 autocast on a CPU with AMX / AVX512-BF16 and on '
+                        'CUDA (MixedPrecisionOptimWrapper); float32 with a log line where neither is possible')
+    parser.add_argument('--amp-dtype', choices=['auto', 'bfloat16', 'float16'], default='auto',
+                        help='with --amp: auto (bfloat16 where supported, else float16 on CUDA), bfloat16, or '
+                        'float16 (CUDA only, dynamic loss scaling)')
     parser.add_argument('--auto-scale-lr', action='store_true',
                         help='scale the learning rate by the actual global batch size')
     parser.add_argument('--resume', nargs='?', type=str, const='auto',
@@ -33,8 +38,9 @@ def main() -> None:
     args = parse_args()
     cfg = load_tool_config(args)
     if args.amp:
-        cfg.optim_wrapper.type = 'AmpOptimWrapper'
-        cfg.optim_wrapper.loss_scale = 'dynamic'
+        cfg.optim_wrapper.type = 'MixedPrecisionOptimWrapper'
+        cfg.optim_wrapper.dtype = args.amp_dtype
+        cfg.optim_wrapper.setdefault('loss_scale', 'dynamic')
     if args.auto_scale_lr:
         if 'auto_scale_lr' not in cfg:
             sys.exit(f'error: --auto-scale-lr needs an auto_scale_lr entry (base_batch_size) in {args.config}')

@@ -38,7 +38,11 @@ train_dataloader = dict(
 val_dataloader = dict(dataset=dict(pipeline=test_pipeline))
 test_dataloader = val_dataloader
 
-optim_wrapper = dict(type='OptimWrapper', optimizer=dict(type='Adam', lr=1e-3), clip_grad=dict(max_norm=10.0))
+# bfloat16 autocast where the CPU has AMX / AVX512-BF16 (float32 otherwise; the log says which), see
+# docs/results.md for the speed and the float32-vs-bfloat16 accuracy comparison.
+optim_wrapper = dict(
+    type='MixedPrecisionOptimWrapper', dtype='auto', optimizer=dict(type='Adam', lr=1e-3),
+    clip_grad=dict(max_norm=10.0))
 param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=2000, milestones=[1500], gamma=0.5)]
 train_cfg = dict(type='IterBasedTrainLoop', max_iters=2000, val_interval=500)
 val_cfg = dict(type='ValLoop')

@@ -42,7 +42,11 @@ model = dict(
             class_priors='nuscenes',
             loss=[dict(type='BEVDiceLoss', use_valid_mask=True), dict(type='ClassWeightedBCELoss')])))
 
-optim_wrapper = dict(type='OptimWrapper', optimizer=dict(type='Adam', lr=1e-3), clip_grad=dict(max_norm=10.0))
+# bfloat16 autocast where the CPU has AMX / AVX512-BF16 (float32 otherwise; the log says which), see
+# docs/results.md for the speed and the float32-vs-bfloat16 accuracy comparison.
+optim_wrapper = dict(
+    type='MixedPrecisionOptimWrapper', dtype='auto', optimizer=dict(type='Adam', lr=1e-3),
+    clip_grad=dict(max_norm=10.0))
 param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=2000, milestones=[1500], gamma=0.5)]
 train_cfg = dict(max_iters=2000, val_interval=500)
 default_hooks = dict(

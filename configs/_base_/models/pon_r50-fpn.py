@@ -51,4 +51,7 @@ model = dict(
         num_classes=14,
         class_priors=None,
         loss=dict(type='BEVDiceLoss', use_valid_mask=True)),
-    test_cfg=dict(threshold=0.5))
+    test_cfg=dict(threshold=0.5),
+    # Channels-last convolutions: oneDNN's fast path on the CPU (2x with bfloat16 on AMX, see docs/results.md)
+    # and cuDNN's tensor-core layout on GPUs.
+    channels_last=True)

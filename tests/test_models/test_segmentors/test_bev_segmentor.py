@@ -103,3 +103,35 @@ def test_missing_metainfo_and_mixed_shapes_are_rejected(model) -> None:
     unlabeled = model.data_preprocessor(make_batch(labeled=False), training=True)
     with pytest.raises(ValueError, match='no gt_bev_seg'):
         model(**unlabeled, mode='loss')
+
+
+def test_channels_last_keeps_the_layout_through_init_and_gives_the_same_outputs() -> None:
+    register_all_modules(init_default_scope=True)
+    torch.manual_seed(0)
+    reference = MODELS.build(tiny_model_cfg())
+    reference.init_weights()
+    fast = MODELS.build(dict(tiny_model_cfg(), channels_last=True))
+    fast.init_weights()
+    fast.load_state_dict(reference.state_dict())
+    convolutions = [p for p in fast.parameters() if p.dim() == 4 and p.shape[-1] > 1]
+    assert convolutions and all(p.is_contiguous(memory_format=torch.channels_last) for p in convolutions)
+    assert not all(p.is_contiguous(memory_format=torch.channels_last)
+                   for p in reference.parameters() if p.dim() == 4 and p.shape[-1] > 1)
+    reference.eval()
+    fast.eval()
+    data = reference.data_preprocessor(make_batch(), training=False)
+    with torch.no_grad():
+        expected = reference(**data, mode='tensor')
+        logits = fast(**data, mode='tensor')
+    assert logits.shape == expected.shape
+    torch.testing.assert_close(logits, expected, rtol=1e-4, atol=1e-4)
+
+
+def test_logits_are_float32_under_bfloat16_autocast(model) -> None:
+    model.eval()
+    data = model.data_preprocessor(make_batch(), training=False)
+    with torch.no_grad(), torch.autocast('cpu', dtype=torch.bfloat16):
+        outputs = model.forward_bev(data['inputs']['imgs'], *model.camera_inputs(data['data_samples']))
+    # Backbone, view transformer and decoder ran in bfloat16; losses and the metric read float32 logits.
+    assert outputs['bev_feature'].dtype == torch.bfloat16
+    assert outputs['logits'].dtype == torch.float32

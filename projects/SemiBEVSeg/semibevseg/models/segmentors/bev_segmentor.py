@@ -29,12 +29,15 @@ class BEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
         head: Head config (``DiceBEVHead``).
         data_preprocessor: ``mmdet3d.Det3DDataPreprocessor`` config.
         test_cfg: ``dict(threshold=0.5)``: probability above which a class is predicted.
+        channels_last: Keep convolution weights, images and BEV features in the channels-last memory
+            format (``B x H x W x C`` strides), which oneDNN (CPU, AMX) and cuDNN (tensor cores) run
+            fastest, especially under bfloat16 / float16 autocast. Shapes and results are unchanged.
         init_cfg: mmengine initialisation config.
     """
 
     def __init__(self, backbone: dict, neck: dict, view_transformer: dict, decoder: dict, head: dict,
                  data_preprocessor: Optional[dict] = None, test_cfg: Optional[dict] = None,
-                 init_cfg: Optional[dict] = None) -> None:
+                 channels_last: bool = False, init_cfg: Optional[dict] = None) -> None:
         super().__init__(data_preprocessor=data_preprocessor, init_cfg=init_cfg)
         self.backbone = MODELS.build(backbone)
         self.neck = MODELS.build(neck)
@@ -42,11 +45,14 @@ class BEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
         self.decoder = MODELS.build(decoder)
         self.head = MODELS.build(head)
         self.test_cfg = {'threshold': 0.5, **(test_cfg or {})}
+        self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
+        # Initialisers and checkpoint loading copy into the parameters in place, keeping this layout.
+        self.to(memory_format=self.memory_format)
 
     # ----------------------------------------------------------------------------------------------- parts
     def extract_image_features(self, imgs: torch.Tensor) -> List[torch.Tensor]:
         """``B x 3 x H x W`` normalised images -> FPN levels, finest first, each ``B x C x H_l x W_l``."""
-        return list(self.neck(self.backbone(imgs)))
+        return list(self.neck(self.backbone(imgs.contiguous(memory_format=self.memory_format))))
 
     def extract_bev_feature(self, imgs: torch.Tensor, cam2img: torch.Tensor,
                             img_shape: Tuple[int, int]) -> torch.Tensor:
@@ -60,8 +66,13 @@ class BEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
         return self.view_transformer(self.extract_image_features(imgs), cam2img, img_shape)
 
     def decode_bev(self, bev_feature: torch.Tensor) -> torch.Tensor:
-        """``B x 64 x 98 x 100`` BEV feature -> ``B x 14 x 196 x 200`` logits."""
-        return self.head(self.decoder(bev_feature))
+        """``B x 64 x 98 x 100`` BEV feature -> ``B x 14 x 196 x 200`` float32 logits.
+
+        Under autocast the decoder runs in bfloat16 / float16; the logits are returned in float32 so that
+        the losses' sigmoid and reductions over ~40,000 cells, the consistency targets and the metric's
+        threshold are computed in full precision.
+        """
+        return self.head(self.decoder(bev_feature.contiguous(memory_format=self.memory_format))).float()
 
     def forward_bev(self, imgs: torch.Tensor, cam2img: torch.Tensor,
                     img_shape: Tuple[int, int]) -> Dict[str, torch.Tensor]:
