@@ -44,7 +44,12 @@ def test_cpu_config_loss_falls_and_test_tool_prints_the_iou_table(converted_synt
         f'train_cfg.max_iters={TRAIN_ITERS}', f'train_cfg.val_interval={TRAIN_ITERS}',
         f'default_hooks.checkpoint.interval={TRAIN_ITERS}', 'default_hooks.logger.interval=1',
         'log_processor.window_size=1']
-    run_tool(['tools/train.py', CPU_CONFIG, '--work-dir', str(work_dir), '--cfg-options', *train_options], tmp_path)
+    trained = run_tool(['tools/train.py', CPU_CONFIG, '--work-dir', str(work_dir), '--cfg-options', *train_options],
+                       tmp_path)
+    # The CPU config trains in bfloat16 where the CPU has it, float32 otherwise, and the log says which.
+    precision_lines = [line for line in (trained.stdout + trained.stderr).splitlines()
+                       if 'MixedPrecisionOptimWrapper: training in' in line]
+    assert len(precision_lines) == 1 and ('bfloat16' in precision_lines[0] or 'float32' in precision_lines[0])
 
     losses = logged_losses(work_dir)
     assert len(losses) == TRAIN_ITERS
