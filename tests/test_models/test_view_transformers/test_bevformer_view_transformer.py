@@ -1,3 +1,11 @@
+"""BEVFormer VT: pillar reference points, where deformable attention reads them, and the flip.
+
+Feature column ``j`` (row ``i``) of a stride-``s`` level is computed at input pixel ``s j + 0.5``
+(``s i + 0.5``), and a level has ``ceil(W / s)`` columns (tests/test_structures/test_camera_geometry.py).
+"""
+import math
+from typing import Tuple
+
 import numpy as np
 import pytest
 import torch
@@ -6,8 +14,8 @@ from mmdet3d.registry import MODELS
 
 from projects.SemiBEVSeg.semibevseg.models.view_transformers import BEVFormerViewTransformer
 from projects.SemiBEVSeg.semibevseg.models.view_transformers.bevformer_layers import (
-    PillarCrossAttention, pillar_points, project_pillar_points)
-from projects.SemiBEVSeg.semibevseg.structures import (BEVGrid, flip_intrinsics, project_to_image,
+    PillarCrossAttention, level_reference_points, pillar_points, project_pillar_points)
+from projects.SemiBEVSeg.semibevseg.structures import (BEVGrid, flip_bev, flip_intrinsics, project_to_image,
                                                        scale_intrinsics)
 
 IMG_SHAPE = (600, 800)  # H, W of the network input
@@ -15,6 +23,7 @@ IMG_SHAPE = (600, 800)  # H, W of the network input
 NUSCENES_K = scale_intrinsics(np.array([[1266.4, 0.0, 816.3], [0.0, 1266.4, 491.5], [0.0, 0.0, 1.0]]),
                               800 / 1600, 600 / 900)
 HEIGHTS = (-2.0, 0.0, 1.5, 4.0)  # y down; 1.5 m is the ground under a camera mounted 1.5 m high
+STRIDES = (8, 16, 32, 64, 128)
 
 
 def sample_at(value: torch.Tensor, reference_points: torch.Tensor) -> torch.Tensor:
@@ -34,21 +43,21 @@ def test_ground_pillar_point_projects_to_the_pixel_of_the_cell_centre() -> None:
     # a corner or off-by-one convention would give x = 0 or z = 4.75 / 5.75.
     grid = BEVGrid().with_resolution(0.5)
     K = torch.tensor([[[100.0, 0.0, 400.0], [0.0, 100.0, 300.0], [0.0, 0.0, 1.0]]])
-    reference, visible = project_pillar_points(pillar_points(grid, HEIGHTS), K, IMG_SHAPE)
+    pixels, visible = project_pillar_points(pillar_points(grid, HEIGHTS), K, IMG_SHAPE)
     query = 8 * grid.num_cols + 50
     expected_u = 400.0 + 100.0 * 0.25 / 5.25
     for k, y in enumerate(HEIGHTS):
         expected_v = 300.0 + 100.0 * y / 5.25
-        assert reference[0, query, k, 0] * 800 == pytest.approx(expected_u, abs=1e-3)
-        assert reference[0, query, k, 1] * 600 == pytest.approx(expected_v, abs=1e-3)
+        assert pixels[0, query, k, 0] == pytest.approx(expected_u, abs=1e-3)
+        assert pixels[0, query, k, 1] == pytest.approx(expected_v, abs=1e-3)
         assert visible[0, query, k]
 
 
 def test_every_pillar_point_back_projects_onto_its_cell_at_its_height() -> None:
     grid = BEVGrid().with_resolution(0.5)
     K = torch.as_tensor(NUSCENES_K, dtype=torch.float32)[None]
-    reference, visible = project_pillar_points(pillar_points(grid, HEIGHTS), K, IMG_SHAPE)
-    pixels = reference[0].double().numpy() * np.array([800.0, 600.0])  # N x D x 2
+    pixels, visible = project_pillar_points(pillar_points(grid, HEIGHTS), K, IMG_SHAPE)
+    pixels = pixels[0].double().numpy()  # N x D x 2
     rays = np.concatenate([pixels, np.ones_like(pixels[..., :1])], -1) @ np.linalg.inv(NUSCENES_K).T
     x, z = grid.cell_centres()
     # Intersect each pixel's ray with the cell's depth plane: it must pass through (x, y_k).
@@ -64,46 +73,156 @@ def test_every_pillar_point_back_projects_onto_its_cell_at_its_height() -> None:
     assert 0.3 < visible[0, :, ground].float().mean() < 0.9  # the frustum, not all or nothing
 
 
-@pytest.mark.parametrize('stride', [8, 40])
-def test_deformable_attention_reads_the_projected_pixel_on_every_level(stride: int) -> None:
-    # A feature map holding its own pixel-centre coordinates u = s (j + 0.5), v = s (i + 0.5):
-    # bilinear sampling at a reference point must return that point's pixel. (Strides that divide
-    # 800 x 600, so that the level's stride is exactly img_shape / (H_l, W_l).)
+@pytest.mark.parametrize('height, width', [(600, 800), (300, 400)])
+def test_deformable_attention_reads_the_projected_pixel_on_every_level(height: int, width: int) -> None:
+    # Levels holding the pixel (u, v) = (s j + 0.5, s i + 0.5) each cell was computed at, ceil(W / s) wide:
+    # bilinear sampling at a reference point must return that point's pixel on every level.
     grid = BEVGrid().with_resolution(0.5)
-    K = torch.as_tensor(NUSCENES_K, dtype=torch.float32)[None]
-    reference, visible = project_pillar_points(pillar_points(grid, HEIGHTS), K, IMG_SHAPE)
-    height, width = 600 // stride, 800 // stride
-    v, u = torch.meshgrid((torch.arange(height) + 0.5) * stride, (torch.arange(width) + 0.5) * stride,
-                          indexing='ij')
-    coordinates = torch.stack([u, v])[None].double()  # 1 x 2 x H_l x W_l
-    points = reference.reshape(1, -1, 2).double()
-    pixels = points * torch.tensor([800.0, 600.0], dtype=torch.float64)
-    interior = visible.reshape(1, -1) & (pixels[..., 0] > stride) & (pixels[..., 0] < 800 - stride) & \
-        (pixels[..., 1] > stride) & (pixels[..., 1] < 600 - stride)
-    sampled = sample_at(coordinates, points)
-    torch.testing.assert_close(sampled[interior], pixels[interior], atol=1e-6, rtol=0)
+    K = torch.as_tensor(scale_intrinsics(NUSCENES_K, width / 800, height / 600), dtype=torch.float32)[None]
+    pixels, visible = project_pillar_points(pillar_points(grid, HEIGHTS), K, (height, width))
+    shapes = torch.tensor([[math.ceil(height / s), math.ceil(width / s)] for s in STRIDES])
+    reference = level_reference_points(pixels, shapes, STRIDES).reshape(1, -1, len(STRIDES), 2).double()
+    pixels = pixels.reshape(1, -1, 2).double()
+    for level, (stride, (rows, cols)) in enumerate(zip(STRIDES, shapes.tolist())):
+        v, u = torch.meshgrid(stride * torch.arange(rows) + 0.5, stride * torch.arange(cols) + 0.5,
+                              indexing='ij')
+        sampled = sample_at(torch.stack([u, v])[None].double(), reference[:, :, level])
+        interior = visible.reshape(1, -1) & (pixels >= 0.5).all(-1) & \
+            (pixels <= pixels.new_tensor([u.max(), v.max()])).all(-1)  # between the outermost centres
+        assert interior.sum() > 100
+        # float32 reference points: ~1e-7 of the width.
+        torch.testing.assert_close(sampled[interior], pixels[interior], atol=2e-4, rtol=0)
 
 
-def test_flipping_image_and_K_moves_each_reference_point_to_the_mirrored_pixel_of_the_mirrored_cell() -> None:
+def test_flipping_image_and_K_moves_each_pillar_point_to_the_mirrored_pixel_of_the_mirrored_cell() -> None:
     grid = BEVGrid().with_resolution(0.5)
     K = torch.as_tensor(NUSCENES_K, dtype=torch.float32)[None]
     points = pillar_points(grid, HEIGHTS)
-    reference, visible = project_pillar_points(points, K, IMG_SHAPE)
-    flipped_reference, flipped_visible = project_pillar_points(points, flip_intrinsics(K, 800), IMG_SHAPE)
+    pixels, visible = project_pillar_points(points, K, IMG_SHAPE)
+    flipped_pixels, flipped_visible = project_pillar_points(points, flip_intrinsics(K, 800), IMG_SHAPE)
     shape = (grid.num_rows, grid.num_cols, len(HEIGHTS))
-    reference, visible = reference.reshape(*shape, 2), visible.reshape(shape)
+    pixels, visible = pixels.reshape(*shape, 2), visible.reshape(shape)
     # Cell column j -> X - 1 - j; pixel u -> W - u, v unchanged.
-    mirrored = flipped_reference.reshape(*shape, 2).flip(1)
-    torch.testing.assert_close(mirrored[..., 0] * 800, 800 - reference[..., 0] * 800, atol=2e-3, rtol=0)
-    torch.testing.assert_close(mirrored[..., 1], reference[..., 1], atol=1e-6, rtol=0)
+    mirrored = flipped_pixels.reshape(*shape, 2).flip(1)
+    torch.testing.assert_close(mirrored[..., 0], 800 - pixels[..., 0], atol=2e-3, rtol=0)
+    torch.testing.assert_close(mirrored[..., 1], pixels[..., 1], atol=2e-3, rtol=0)
     assert torch.equal(flipped_visible.reshape(shape).flip(1), visible)
 
-    # The flipped image read at the mirrored cell's points gives what the original gives at the cell.
-    image = torch.rand(1, 3, 75, 100)
-    original = sample_at(image, reference.reshape(1, -1, 2))
-    from_flip = sample_at(image.flip(-1), mirrored.reshape(1, -1, 2))
-    torch.testing.assert_close(from_flip[0, visible.reshape(-1)], original[0, visible.reshape(-1)],
-                               atol=1e-4, rtol=0)
+
+def as_sampler(attention: PillarCrossAttention) -> PillarCrossAttention:
+    """Zero sampling offsets and uniform attention: every query reads exactly at its reference points."""
+    deformable = attention.deformable_attention
+    for linear in (deformable.sampling_offsets, deformable.attention_weights):
+        torch.nn.init.zeros_(linear.weight)
+        torch.nn.init.zeros_(linear.bias)
+    return attention.eval()
+
+
+def sampler_view_transformer(channels: int, heights: Tuple[float, ...] = (0.0, 1.0)) -> BEVFormerViewTransformer:
+    """A BEVFormer VT on the 98 x 100 grid whose first cross-attention is a pure sampler."""
+    torch.manual_seed(0)
+    view_transformer = small_view_transformer(in_channels=channels, num_levels=len(STRIDES), embed_dims=channels,
+                                              query_resolution=None, num_layers=1, pillar_heights=heights)
+    as_sampler(view_transformer.layers[0].cross_attention)
+    return view_transformer.eval()
+
+
+def sampled_bev(view_transformer: BEVFormerViewTransformer, value: torch.Tensor, shapes: torch.Tensor,
+                cam2img: torch.Tensor, img_shape: Tuple[int, int]) -> torch.Tensor:
+    """``B x C x Z x X``: what the VT's first cross-attention reads for each cell from ``B x S x C`` values."""
+    reference, visible = view_transformer.reference_points(cam2img, img_shape, shapes)
+    start = torch.cat([shapes.new_zeros(1), shapes.prod(1).cumsum(0)[:-1]])
+    batch_size, _, channels = value.shape
+    query = value.new_zeros(batch_size, reference.shape[1], channels)
+    read = view_transformer.layers[0].cross_attention(query, query, value, reference, visible, shapes, start)
+    return read.transpose(1, 2).reshape(batch_size, channels, *view_transformer.query_grid.shape)
+
+
+@pytest.mark.parametrize('height, width', [(600, 800), (300, 400)])
+def test_a_vertical_line_reaches_the_bev_column_it_projects_to_on_every_level(
+        height: int, width: int, centre_tap_pyramid) -> None:
+    view_transformer = sampler_view_transformer(channels=4, heights=(0.0, ))
+    deformable = view_transformer.layers[0].cross_attention.deformable_attention
+    for linear in (deformable.value_proj, deformable.output_proj):  # read the value as it is
+        torch.nn.init.eye_(linear.weight)
+        torch.nn.init.zeros_(linear.bias)
+    grid = view_transformer.query_grid
+    x_centres, row = grid.x_centres(), 18
+    z = grid.z_centres()[row]  # 10.25 m
+    for index, stride in enumerate(STRIDES):
+        column = math.ceil(width / stride) // 2
+        image = torch.zeros(1, 1, height, width)
+        image[..., stride * column] = 1  # pixel index s j, i.e. continuous u = s j + 0.5
+        levels = centre_tap_pyramid(image)
+        assert torch.nonzero(levels[index][0, 0, 0]).flatten().tolist() == [column]
+        levels = [level if other == index else torch.zeros_like(level) for other, level in enumerate(levels)]
+        shapes = torch.tensor([level.shape[-2:] for level in levels])
+        value = torch.cat([level.flatten(2).transpose(1, 2) for level in levels], dim=1).expand(-1, -1, 4)
+        # A K that puts the centre of cell (row, cell) exactly on the line.
+        u, focal = stride * column + 0.5, 0.8 * width
+        cell = int(np.argmin(np.abs(focal * x_centres / z + width / 2 - u)))
+        K = torch.tensor([[[focal, 0.0, u - focal * x_centres[cell] / z], [0.0, focal, height / 2],
+                           [0.0, 0.0, 1.0]]])
+        # Uniform weights over the levels: the line's level contributes 1 / L of what it holds.
+        bev = sampled_bev(view_transformer, value, shapes, K, (height, width))[0, 0] * len(STRIDES)
+        assert int(bev[row].argmax()) == cell, f'stride {stride}'
+        assert bev[row, cell].item() == pytest.approx(1.0, abs=1e-5), f'stride {stride}'
+
+
+def ramp_value(batch: int, height: int, width: int, mirrored: bool = False,
+               channels: int = 8) -> Tuple[torch.Tensor, torch.Tensor]:
+    """Flattened levels ``B x S x C`` (and ``L x 2`` shapes) of a scene linear in the pixel, laid out where the
+    network computes each cell (``u = s j + 0.5``); ``mirrored``: those of the flipped image (``u -> W - u``)."""
+    generator = torch.Generator().manual_seed(0)
+    offset, slope_u, slope_v = torch.randn(3, batch, channels, 1, 1, generator=generator, dtype=torch.float64)
+    levels = []
+    for s in STRIDES:
+        u = s * torch.arange(math.ceil(width / s), dtype=torch.float64) + 0.5
+        v = s * torch.arange(math.ceil(height / s), dtype=torch.float64)[:, None] + 0.5
+        u = width - u if mirrored else u
+        levels.append((offset + slope_u * u / width + slope_v * v / height).float())
+    shapes = torch.tensor([level.shape[-2:] for level in levels])
+    return torch.cat([level.flatten(2).transpose(1, 2) for level in levels], dim=1), shapes
+
+
+@pytest.mark.parametrize('height, width', [(600, 800), (300, 400)])
+def test_mirrored_image_features_and_flipped_K_give_the_flipped_bev_reading(height: int, width: int) -> None:
+    # The learned queries and offsets of a BEVFormer are not mirror-symmetric (nor need they be): the
+    # geometry under test is where each cell reads the image, through the VT's reference points and its
+    # cross-attention with zero offsets. Value and output projections stay random (linear).
+    heights = (0.0, 1.0)
+    view_transformer = sampler_view_transformer(channels=8, heights=heights)
+    K = scale_intrinsics(np.stack([NUSCENES_K, NUSCENES_K * np.array([[0.9, 1, 1.06], [1, 1.1, 0.95], [1, 1, 1]])]),
+                         width / 800, height / 600)
+    K_tensor = torch.tensor(K, dtype=torch.float32)
+    value, shapes = ramp_value(2, height, width)
+    mirrored, _ = ramp_value(2, height, width, mirrored=True)
+    with torch.no_grad():
+        bev = sampled_bev(view_transformer, value, shapes, K_tensor, (height, width))
+        bev_flipped = sampled_bev(view_transformer, mirrored, shapes, flip_intrinsics(K_tensor, width),
+                                  (height, width))
+    # Cells all of whose pillar points lie between the outermost cell centres of every level, in both views.
+    points = pillar_points(view_transformer.query_grid, heights).reshape(-1, 3).double().numpy()
+    last = np.array([[s * (w - 1) + 0.5, s * (h - 1) + 0.5] for s, (h, w) in zip(STRIDES, shapes.tolist())])
+    interior = np.ones(len(points), dtype=bool)
+    for k in K:
+        uv = project_to_image(k, points)
+        for pixel in (uv, uv * [-1, 1] + [width, 0]):
+            interior &= np.all((pixel >= 0.5) & (pixel <= last.min(0)), axis=1)
+    interior = torch.from_numpy(interior.reshape(-1, len(heights)).all(-1).reshape(
+        view_transformer.query_grid.shape))
+    assert interior.sum() > 200
+    scale = bev.abs().max().item()
+    # Compared on the original's cells: flip_bev maps the flipped view's cell X - 1 - j onto cell j.
+    torch.testing.assert_close(flip_bev(bev_flipped)[..., interior], bev[..., interior], rtol=0,
+                               atol=1e-5 * scale)
+    # Content that is the same in every column is consistent on every cell, the image's border cells included.
+    constant = torch.ones_like(value)
+    with torch.no_grad():
+        bev = sampled_bev(view_transformer, constant, shapes, K_tensor, (height, width))
+        bev_flipped = sampled_bev(view_transformer, constant, shapes, flip_intrinsics(K_tensor, width),
+                                  (height, width))
+    torch.testing.assert_close(bev_flipped, flip_bev(bev), rtol=1e-5, atol=1e-5)
 
 
 def test_points_behind_the_camera_or_outside_the_image_are_masked() -> None:
@@ -128,7 +247,7 @@ def test_cross_attention_leaves_unseen_queries_alone_and_ignores_masked_points()
     shapes = torch.tensor([[8, 10], [4, 5]])
     value = torch.randn(2, 100, 16)
     query, query_pos = torch.randn(2, 6, 16), torch.randn(2, 6, 16)
-    reference = torch.rand(2, 6, 3, 2)
+    reference = torch.rand(2, 6, 3, 2, 2)  # B x N x D x L x 2
     visible = torch.rand(2, 6, 3) > 0.4
     visible[0, 1] = False
     visible[1, 4] = True
@@ -136,7 +255,7 @@ def test_cross_attention_leaves_unseen_queries_alone_and_ignores_masked_points()
     output = attention(query, query_pos, value, reference, visible, **arguments)
     torch.testing.assert_close(output[0, 1], query[0, 1])
     assert not torch.allclose(output[1, 4], query[1, 4])
-    moved = torch.where(visible[..., None], reference, torch.rand_like(reference))
+    moved = torch.where(visible[..., None, None], reference, torch.rand_like(reference))
     torch.testing.assert_close(attention(query, query_pos, value, moved, visible, **arguments), output)
 
 
@@ -208,7 +327,8 @@ def test_each_sample_is_transformed_with_its_own_intrinsics() -> None:
     view_transformer = small_view_transformer().eval()
     features, cam2img, img_shape = small_inputs()
     cam2img[1, :2, :2] *= 1.3
-    _, visible = view_transformer.reference_points(cam2img, img_shape)
+    shapes = torch.tensor([feature.shape[-2:] for feature in features])
+    _, visible = view_transformer.reference_points(cam2img, img_shape, shapes)
     assert visible[0].sum() != visible[1].sum()
     with torch.no_grad():
         batched = view_transformer(features, cam2img, img_shape)
@@ -243,6 +363,10 @@ def test_bad_inputs_are_named() -> None:
         view_transformer(features, cam2img[:1], img_shape)
     with pytest.raises(ValueError, match='embed_dims'):
         small_view_transformer(embed_dims=30, num_heads=4)
+    with pytest.raises(ValueError, match='one stride per level'):
+        small_view_transformer(strides=(8, 16))
+    with pytest.raises(ValueError, match='cannot have stride 4'):  # features of strides 8 to 32 called 4 to 16
+        small_view_transformer(strides=(4, 8, 16))(features, cam2img, img_shape)
 
 
 def view_transformer_owners(node, path: str = 'model') -> list:

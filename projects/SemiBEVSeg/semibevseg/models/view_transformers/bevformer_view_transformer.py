@@ -1,4 +1,5 @@
 """BEVFormer-style 3D-to-2D view transformer: BEV queries look up the image through pillar points."""
+import math
 from typing import Optional, Sequence, Tuple
 
 import torch
@@ -8,8 +9,8 @@ from torch import nn
 from torch.utils.checkpoint import checkpoint
 
 from .base_view_transformer import BaseViewTransformer
-from .bevformer_layers import (BEVFormerEncoderLayer, bev_self_reference_points, pillar_points,
-                               project_pillar_points)
+from .bevformer_layers import (BEVFormerEncoderLayer, bev_self_reference_points, level_reference_points,
+                               pillar_points, project_pillar_points)
 
 
 @MODELS.register_module()
@@ -19,15 +20,18 @@ class BEVFormerViewTransformer(BaseViewTransformer):
     Learned queries on a query grid with the shared grid's extents (by default the 0.5 m feature
     grid; a coarser one is bilinearly upsampled, centre-aligned, to the feature grid) carry a
     positional encoding. Each query owns a pillar of camera-frame points ``(x, y_k, z)`` at its cell
-    centre; projected with the sample's K they are the reference points of
-    :class:`PillarCrossAttention` (deformable attention over all FPN levels; points behind the
-    camera or outside the image masked). Each encoder layer is deformable BEV self-attention,
-    cross-attention and an FFN (:class:`BEVFormerEncoderLayer`); a linear projection gives the
-    ``out_channels`` BEV feature the decoder and the feature-consistency loss read.
+    centre; projected with the sample's K and placed on each level where its column was computed
+    (``u = stride * j + 0.5``) they are the reference points of :class:`PillarCrossAttention`
+    (deformable attention over all FPN levels; points behind the camera or outside the image masked).
+    Each encoder layer is deformable BEV self-attention, cross-attention and an FFN
+    (:class:`BEVFormerEncoderLayer`); a linear projection gives the ``out_channels`` BEV feature the
+    decoder and the feature-consistency loss read.
 
     Args:
         in_channels: Channels of every FPN level.
         num_levels: Number of FPN levels given to :meth:`forward`.
+        strides: Input pixels per feature column of each level, finest first; ``None`` is FPN's
+            ``8, 16, 32, ...`` (P3 onwards) for ``num_levels`` levels.
         embed_dims: Query channels ``C`` (even, for the learned row/column encoding).
         num_heads: Attention heads.
         num_layers: Encoder layers.
@@ -49,7 +53,8 @@ class BEVFormerViewTransformer(BaseViewTransformer):
         init_cfg: mmengine initialisation config.
     """
 
-    def __init__(self, in_channels: int = 256, num_levels: int = 5, embed_dims: int = 128, num_heads: int = 4,
+    def __init__(self, in_channels: int = 256, num_levels: int = 5, strides: Optional[Sequence[int]] = None,
+                 embed_dims: int = 128, num_heads: int = 4,
                  num_layers: int = 3, query_resolution: Optional[float] = None,
                  pillar_heights: Sequence[float] = (-1.25, 0.25, 1.75, 3.25), self_attn_points: int = 4,
                  cross_attn_points: int = 2, feedforward_channels: int = 256, dropout: float = 0.1,
@@ -63,10 +68,14 @@ class BEVFormerViewTransformer(BaseViewTransformer):
         if len(pillar_heights) == 0 or num_layers < 1 or num_levels < 1:
             raise ValueError(f'need at least one pillar height, layer and level, got pillar_heights='
                              f'{pillar_heights}, num_layers={num_layers}, num_levels={num_levels}')
+        strides = tuple(8 * 2 ** level for level in range(num_levels)) if strides is None else tuple(strides)
+        if len(strides) != num_levels:
+            raise ValueError(f'strides={list(strides)} must give one stride per level (num_levels={num_levels})')
         self.query_grid = self.bev_grid.with_resolution(
             feature_resolution if query_resolution is None else query_resolution)
         self.in_channels = in_channels
         self.num_levels = num_levels
+        self.strides = strides
         self.embed_dims = embed_dims
         self.with_cp = with_cp
         num_rows, num_cols = self.query_grid.shape
@@ -93,10 +102,29 @@ class BEVFormerViewTransformer(BaseViewTransformer):
                              persistent=False)
         self.register_buffer('query_shape', torch.tensor([[num_rows, num_cols]]), persistent=False)
 
-    def reference_points(self, cam2img: torch.Tensor,
-                         img_shape: Tuple[int, int]) -> Tuple[torch.Tensor, torch.Tensor]:
-        """Normalised pixels ``B x N x D x 2`` and visibility ``B x N x D`` of every query's pillar."""
-        return project_pillar_points(self.pillar_points, cam2img, img_shape)
+    def reference_points(self, cam2img: torch.Tensor, img_shape: Tuple[int, int],
+                         spatial_shapes: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
+        """Per-level locations and visibility of every query's pillar points.
+
+        Args:
+            cam2img: ``B x 3 x 3`` intrinsics of the network input.
+            img_shape: ``(H, W)`` of the network input.
+            spatial_shapes: ``L x 2`` long tensor of the levels' ``(H_l, W_l)``.
+
+        Returns:
+            ``(reference_points, visible)``: ``B x N x D x L x 2`` normalised locations for mmcv's
+            deformable attention and the ``B x N x D`` visibility mask.
+
+        Raises:
+            ValueError: if a level is smaller than ``ceil(img_shape / stride)``, i.e. ``strides`` do not
+                describe the features.
+        """
+        for (height, width), stride in zip(spatial_shapes.tolist(), self.strides):
+            if height < math.ceil(img_shape[0] / stride) or width < math.ceil(img_shape[1] / stride):
+                raise ValueError(f'a {height} x {width} level cannot have stride {stride} on a '
+                                 f'{img_shape[0]} x {img_shape[1]} input; check strides={list(self.strides)}')
+        pixels, visible = project_pillar_points(self.pillar_points, cam2img, img_shape)
+        return level_reference_points(pixels, spatial_shapes, self.strides), visible
 
     def _flatten_features(self, features: Sequence[torch.Tensor]) -> Tuple[torch.Tensor, torch.Tensor]:
         """FPN levels -> value ``B x S x C`` (projected, level-embedded) and ``L x 2`` shapes."""
@@ -126,7 +154,7 @@ class BEVFormerViewTransformer(BaseViewTransformer):
         """
         value, spatial_shapes = self._flatten_features(features)
         batch_size = value.shape[0]
-        reference_points, visible = self.reference_points(cam2img, img_shape)  # checks cam2img's shape
+        reference_points, visible = self.reference_points(cam2img, img_shape, spatial_shapes)  # checks cam2img
         if cam2img.shape[0] != batch_size:
             raise ValueError(f'cam2img has {cam2img.shape[0]} matrices for a batch of {batch_size}')
         level_start_index = torch.cat([spatial_shapes.new_zeros(1), spatial_shapes.prod(1).cumsum(0)[:-1]])

@@ -53,7 +53,7 @@ class BEVFormerEncoderLayer(BaseModule):
             self_reference_points: ``B x N x 1 x 2`` normalised own-cell centres.
             query_shape: ``1 x 2`` long tensor ``(Z_q, X_q)``.
             value: ``B x S x C`` flattened image features.
-            reference_points: ``B x N x D x 2`` normalised pixels of the pillar points.
+            reference_points: ``B x N x D x L x 2`` normalised per-level locations of the pillar points.
             visible: ``B x N x D`` visibility of the pillar points.
             spatial_shapes: ``L x 2`` long tensor of FPN ``(H_l, W_l)``.
             level_start_index: ``L`` long tensor of level offsets in ``S``.

@@ -9,7 +9,7 @@ class PillarCrossAttention(BaseModule):
     """BEVFormer's spatial cross-attention for one camera, on ``mmcv.ops.MultiScaleDeformableAttention``.
 
     Every visible (query, pillar point) pair becomes one deformable-attention query whose reference
-    point is the pillar point's pixel on every FPN level; it samples ``num_points`` learned offsets
+    points are the pillar point's pixel on each FPN level; it samples ``num_points`` learned offsets
     around it per head and level. A query's update is the mean over its visible pillar points (as
     BEVFormer averages over the cameras that see a query); queries no point of which is visible
     keep their input. Only visible pairs are sampled: in a front camera's frustum that is about half
@@ -48,7 +48,8 @@ class PillarCrossAttention(BaseModule):
             query: ``B x N x C`` BEV queries.
             query_pos: ``B x N x C`` positional encoding of the queries.
             value: ``B x S x C`` image features of all levels, flattened and concatenated.
-            reference_points: ``B x N x D x 2`` pillar points' normalised pixels ``(u / W, v / H)``.
+            reference_points: ``B x N x D x L x 2`` pillar points' normalised locations on each level
+                (see :func:`level_reference_points`).
             visible: ``B x N x D`` mask of pillar points the camera sees.
             spatial_shapes: ``L x 2`` long tensor of ``(H_l, W_l)``.
             level_start_index: ``L`` long tensor, start of each level in ``S``.
@@ -69,9 +70,9 @@ class PillarCrossAttention(BaseModule):
 
         gather_index = query_index.unsqueeze(-1).expand(-1, -1, embed_dims)
         pair_query = torch.gather(query + query_pos, 1, gather_index) + self.pillar_point_embed[point_index]
-        pair_reference = torch.gather(reference_points.reshape(batch_size, -1, 2), 1,
-                                      order.unsqueeze(-1).expand(-1, -1, 2))
-        pair_reference = pair_reference.unsqueeze(2).expand(-1, -1, self.num_levels, -1)  # B x M x L x 2
+        pair_reference = torch.gather(reference_points.reshape(batch_size, -1, self.num_levels * 2), 1,
+                                      order.unsqueeze(-1).expand(-1, -1, self.num_levels * 2))
+        pair_reference = pair_reference.view(batch_size, -1, self.num_levels, 2)  # B x M x L x 2
         # A zero identity makes the mmcv module return only the attention output (no residual).
         pair_update = self.deformable_attention(
             query=pair_query, value=value, identity=query.new_zeros(()), reference_points=pair_reference,

@@ -1,15 +1,17 @@
 """Reference points of BEVFormer-style queries: a pillar of camera-frame points per BEV cell, projected.
 
 Built on the shared conventions (architecture.md): cell centres from :class:`BEVGrid`, the camera frame
-(x right, y down, z forward) and continuous pixels (an image of width ``W`` spans ``[0, W]``), so a
-point projecting to ``u`` has normalised coordinate ``u / W``, which is the ``grid_sample
-(align_corners=False)`` position that ``mmcv.ops.MultiScaleDeformableAttention`` samples on every level.
+(x right, y down, z forward), continuous pixels (an image of width ``W`` spans ``[0, W]``) and feature
+column ``j`` of a stride-``s`` level computed at ``u = s j + 0.5``. ``mmcv.ops.MultiScaleDeformableAttention``
+samples level ``l`` at ``grid_sample(align_corners=False)`` position ``f / W_l``, with ``f`` the continuous
+feature column (:func:`pixel_to_feature`) and ``W_l`` the level's own width, so each level gets its own
+normalised reference point: ``u / W`` would be half a stride off (and more where ``W_l != W / s``).
 """
 from typing import Sequence, Tuple
 
 import torch
 
-from ....structures import BEVGrid
+from ....structures import BEVGrid, pixel_to_feature
 
 
 def pillar_points(grid: BEVGrid, heights: Sequence[float], device: torch.device = torch.device('cpu'),
@@ -44,9 +46,9 @@ def project_pillar_points(points: torch.Tensor, cam2img: torch.Tensor, img_shape
         min_depth: Points with camera ``z`` at or below this are behind the camera.
 
     Returns:
-        ``(reference_points, visible)``: ``B x N x D x 2`` image positions ``(u / W, v / H)``
-        (finite everywhere; meaningful only where visible) and the ``B x N x D`` boolean mask of
-        points in front of the camera whose pixel lies inside ``[0, W] x [0, H]``.
+        ``(pixels, visible)``: ``B x N x D x 2`` continuous input pixels ``(u, v)`` (finite everywhere;
+        meaningful only where visible) and the ``B x N x D`` boolean mask of points in front of the
+        camera whose pixel lies inside ``[0, W] x [0, H]``.
     """
     if cam2img.dim() != 3 or cam2img.shape[-2:] not in ((3, 3), (4, 4)):
         raise ValueError(f'cam2img must be B x 3 x 3 intrinsics, got shape {tuple(cam2img.shape)}')
@@ -58,9 +60,31 @@ def project_pillar_points(points: torch.Tensor, cam2img: torch.Tensor, img_shape
     depth = homogeneous[..., 2]
     in_front = depth > min_depth
     pixels = homogeneous[..., :2] / depth.clamp(min=min_depth).unsqueeze(-1)
-    reference_points = pixels / pixels.new_tensor([width, height])
-    inside = ((reference_points >= 0) & (reference_points <= 1)).all(dim=-1)
-    return reference_points, in_front & inside
+    inside = ((pixels >= 0) & (pixels <= pixels.new_tensor([width, height]))).all(dim=-1)
+    return pixels, in_front & inside
+
+
+def level_reference_points(pixels: torch.Tensor, spatial_shapes: torch.Tensor,
+                           strides: Sequence[int]) -> torch.Tensor:
+    """Deformable-attention locations of input pixels on every feature level.
+
+    A pixel beyond the outermost computed cell centres (``u < 0.5`` or past ``s (W_l - 1) + 0.5``: up to
+    ``s - 1`` pixels at the right and bottom edges of the image) is moved onto the outermost centre, so it
+    reads that cell rather than mmcv's zero padding, alike on both sides of the image.
+
+    Args:
+        pixels: ``... x 2`` continuous input pixels ``(u, v)``.
+        spatial_shapes: ``L x 2`` ``(H_l, W_l)`` of the levels (the normalisation of mmcv's sampler).
+        strides: ``L`` input pixels per feature cell of each level.
+
+    Returns:
+        ``... x L x 2`` normalised ``(f_u / W_l, f_v / H_l)``, ``f`` the continuous feature coordinate.
+    """
+    stride = pixels.new_tensor(list(strides)).unsqueeze(-1)  # L x 1
+    sizes = spatial_shapes.flip(-1).to(pixels.dtype)  # L x 2, (W_l, H_l)
+    feature = pixel_to_feature(pixels.unsqueeze(-2), stride)  # ... x L x 2
+    feature = torch.minimum(torch.clamp(feature, min=0.5), sizes - 0.5)
+    return feature / sizes
 
 
 def bev_self_reference_points(grid: BEVGrid, device: torch.device = torch.device('cpu'),
