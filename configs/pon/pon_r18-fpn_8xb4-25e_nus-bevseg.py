@@ -2,5 +2,5 @@
 _base_ = ['./pon_r50-fpn_8xb4-25e_nus-bevseg.py']
 
 model = dict(
-    backbone=dict(depth=18, bn_checkpoint='checkpoints/resnet18-5c106cde.pth'),
+    backbone=dict(depth=18, bn_checkpoint='torchvision://resnet18'),
     neck=dict(in_channels=[128, 256, 512]))

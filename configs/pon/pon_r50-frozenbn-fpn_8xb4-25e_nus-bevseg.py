@@ -11,4 +11,4 @@ model = dict(
         style='pytorch',
         norm_cfg=dict(type='BN', requires_grad=False),
         norm_eval=True,
-        init_cfg=dict(type='Pretrained', checkpoint='checkpoints/resnet50-19c8e357.pth')))
+        init_cfg=dict(type='Pretrained', checkpoint='https://download.pytorch.org/models/resnet50-0676ba61.pth')))

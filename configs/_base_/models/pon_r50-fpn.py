@@ -1,7 +1,8 @@
 # PON (Roddick & Cipolla, CVPR 2020): GroupNorm ResNet-50 + FPN P3-P7, dense-transformer pyramid to a
 # 64 x 98 x 100 BEV feature (0.5 m), GroupNorm top-down decoder to 196 x 200 (0.25 m), sigmoid multi-label
-# head trained with soft Dice. ImageNet weights come from a local torchvision checkpoint (no download):
-# place resnet50-19c8e357.pth under checkpoints/ or override model.backbone.bn_checkpoint.
+# head trained with soft Dice. ImageNet weights: torchvision's ResNet-50, downloaded once into torch's hub
+# cache ($TORCH_HOME/hub/checkpoints/resnet50-0676ba61.pth, hash-checked); offline, place the file there or
+# set model.backbone.bn_checkpoint to a local path or URL.
 model = dict(
     type='BEVSegmentor',
     data_preprocessor=dict(
@@ -19,7 +20,7 @@ model = dict(
         stem_norm_cfg=dict(type='BN', requires_grad=True),
         norm_cfg=dict(type='GN', num_groups=16, requires_grad=True),
         norm_eval=False,
-        bn_checkpoint='checkpoints/resnet50-19c8e357.pth'),
+        bn_checkpoint='torchvision://resnet50'),
     neck=dict(
         type='mmdet.FPN',
         in_channels=[512, 1024, 2048],

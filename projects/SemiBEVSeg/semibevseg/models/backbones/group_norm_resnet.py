@@ -3,8 +3,9 @@
 ``mmdet.ResNet`` applies one ``norm_cfg`` to stem and blocks alike, and its ``Pretrained`` init loads
 BatchNorm statistics only into BatchNorm layers; PON instead copies the ImageNet BN affine parameters
 (weight, bias) into the GroupNorm layers. This subclass adds exactly those two things.
+The checkpoint may be a local file, an http(s) URL or a ``torchvision://resnet50``-style name
+(:mod:`.pretrained_weights`: downloaded once into torch's hub cache, hash-verified).
 """
-import os.path as osp
 import re
 from typing import Dict, Optional
 
@@ -15,6 +16,8 @@ from mmdet3d.registry import MODELS
 from mmengine.logging import print_log
 from mmengine.runner import CheckpointLoader
 from torch import nn
+
+from .pretrained_weights import resolve_checkpoint
 
 
 def _bn_name(key: str) -> str:
@@ -29,9 +32,10 @@ class GroupNormResNet(ResNet):
     Args:
         stem_norm_cfg: Norm of the 7x7 stem (PON: BatchNorm).
         norm_cfg: Norm of the residual blocks (PON: ``dict(type='GN', num_groups=16)``).
-        bn_checkpoint: Local path of an ImageNet checkpoint of the BatchNorm ResNet (torchvision or
-            mmdet keys, optionally under ``state_dict`` and/or a ``backbone.`` prefix). Convs and the stem
-            BN load as they are, block BN weight/bias go into the matching GroupNorm. ``None``: random init.
+        bn_checkpoint: ImageNet checkpoint of the BatchNorm ResNet: a local path, an http(s) URL or
+            ``torchvision://resnet{18,34,50,101,152}`` (torchvision or mmdet keys, optionally under
+            ``state_dict`` and/or a ``backbone.`` prefix). Convs and the stem BN load as they are, block BN
+            weight/bias go into the matching GroupNorm. ``None``: random init.
         **kwargs: Everything else of ``mmdet.ResNet`` (depth, out_indices, frozen_stages, ...).
     """
 
@@ -59,22 +63,27 @@ class GroupNormResNet(ResNet):
         if self.bn_checkpoint is not None:
             self.load_bn_checkpoint(self.bn_checkpoint)
 
-    def load_bn_checkpoint(self, path: str) -> Dict[str, list]:
+    def load_bn_checkpoint(self, spec: str) -> Dict[str, list]:
         """Load a BatchNorm ResNet checkpoint, mapping block BN affine parameters to GroupNorm.
 
         Args:
-            path: Local checkpoint file.
+            spec: Local file, http(s) URL or ``torchvision://`` name (see :func:`resolve_checkpoint`).
 
         Returns:
             ``dict(missing=[...], unexpected=[...])`` parameter names not found / not used.
 
         Raises:
-            FileNotFoundError: if ``path`` does not exist (no download happens at run time).
+            FileNotFoundError: if a local ``spec`` does not exist.
+            PretrainedWeightsError: a download that fails (naming the URL and where to place the file) or
+                a file whose name's SHA-256 prefix does not match its content.
         """
-        if not osp.isfile(path):
+        try:
+            path = resolve_checkpoint(spec)
+        except FileNotFoundError:
             raise FileNotFoundError(
-                f'GroupNormResNet.bn_checkpoint: {path!r} does not exist; place an ImageNet ResNet-{self.depth} '
-                'checkpoint (e.g. torchvision resnet50-19c8e357.pth) there or set bn_checkpoint=None')
+                f'GroupNormResNet.bn_checkpoint: {spec!r} does not exist; place an ImageNet ResNet-{self.depth} '
+                f'checkpoint there, use torchvision://resnet{self.depth} (downloaded once) or set '
+                'bn_checkpoint=None') from None
         checkpoint = CheckpointLoader.load_checkpoint(path, map_location='cpu')
         source = checkpoint.get('state_dict', checkpoint)
         source = {re.sub(r'^(module\.)?(backbone\.)?', '', key): value for key, value in source.items()}
@@ -91,6 +100,6 @@ class GroupNormResNet(ResNet):
         unexpected = sorted(key for key in source if key not in used and not key.startswith('fc.') and
                             key.rsplit('.', 1)[0] + '.' not in group_norms)
         self.load_state_dict(loaded, strict=False)
-        print_log(f'GroupNormResNet: loaded {len(loaded)} tensors from {path}; missing {missing}; '
+        print_log(f'GroupNormResNet: loaded {len(loaded)} tensors from {spec} ({path}); missing {missing}; '
                   f'unused {unexpected}', logger='current')
         return dict(missing=missing, unexpected=unexpected)
