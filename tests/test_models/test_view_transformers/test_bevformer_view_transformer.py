@@ -225,6 +225,18 @@ def test_mirrored_image_features_and_flipped_K_give_the_flipped_bev_reading(heig
     torch.testing.assert_close(bev_flipped, flip_bev(bev), rtol=1e-5, atol=1e-5)
 
 
+def test_pillar_pixels_keep_full_precision_under_autocast() -> None:
+    # bfloat16 has 8 mantissa bits: a half-precision projection would misplace pixels by up to ~3 px at u = 800.
+    points = pillar_points(BEVGrid().with_resolution(0.5), HEIGHTS)
+    K = torch.as_tensor(NUSCENES_K, dtype=torch.float32)[None]
+    pixels, visible = project_pillar_points(points, K, IMG_SHAPE)
+    with torch.autocast('cpu', dtype=torch.bfloat16):
+        autocast_pixels, autocast_visible = project_pillar_points(points, K, IMG_SHAPE)
+    assert autocast_pixels.dtype == torch.float32
+    torch.testing.assert_close(autocast_pixels, pixels)
+    assert torch.equal(autocast_visible, visible)
+
+
 def test_points_behind_the_camera_or_outside_the_image_are_masked() -> None:
     grid = BEVGrid(x_min=-8.0, x_max=8.0, z_min=-4.0, z_max=4.0, resolution=1.0)
     K = torch.tensor([[[200.0, 0.0, 400.0], [0.0, 200.0, 300.0], [0.0, 0.0, 1.0]]])

@@ -56,7 +56,9 @@ def project_pillar_points(points: torch.Tensor, cam2img: torch.Tensor, img_shape
         raise ValueError(f'img_shape must be (H, W) with positive sizes, got {img_shape}')
     height, width = float(img_shape[0]), float(img_shape[1])
     intrinsics = cam2img[:, :3, :3].to(points.dtype)
-    homogeneous = torch.einsum('bij,ndj->bndi', intrinsics, points)  # B x N x D x 3
+    # Elementwise rather than einsum: under autocast a matmul would run in bfloat16 / float16 and put
+    # pixels several px off (5 px at 800 px wide).
+    homogeneous = (intrinsics[:, None, None] * points[None, :, :, None, :]).sum(-1)  # B x N x D x 3
     depth = homogeneous[..., 2]
     in_front = depth > min_depth
     pixels = homogeneous[..., :2] / depth.clamp(min=min_depth).unsqueeze(-1)
