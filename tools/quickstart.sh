@@ -224,7 +224,7 @@ done
 stage 5 "evaluating the final models on the validation split"
 for name in "${METHOD_LIST[@]}"; do
     run_logged "$OUT_DIR/$name.test.log" "$PYTHON" tools/test.py "$OUT_DIR/configs/$name.py" \
-        "$OUT_DIR/$name/iter_$ITERS.pth" --work-dir "$OUT_DIR/$name/test" --out "$OUT_DIR/$name/test_metrics.json"
+        "$OUT_DIR/$name/iter_$ITERS.pth" --work-dir "$OUT_DIR/$name/test" --out-metrics "$OUT_DIR/$name/test_metrics.json"
 done
 
 stage 6 "report"

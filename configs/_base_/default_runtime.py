@@ -6,12 +6,16 @@ default_hooks = dict(
     # Every schedule of the project is iteration-based: validation metrics are logged at their iteration.
     logger=dict(type='LoggerHook', interval=50, log_metric_by_epoch=False),
     param_scheduler=dict(type='ParamSchedulerHook'),
-    checkpoint=dict(type='CheckpointHook', interval=1, max_keep_ckpts=3),
+    # mmengine's CheckpointHook with atomic writes (temporary file + rename, also last_checkpoint), a full disk
+    # named with the bytes needed, and outdated checkpoints removed only after the new one is saved.
+    checkpoint=dict(type='AtomicCheckpointHook', interval=1, max_keep_ckpts=3),
     sampler_seed=dict(type='DistSamplerSeedHook'),
     # Refuses a load_from / resume checkpoint that does not fit the model (mmengine loads non-strictly).
     checkpoint_compatibility=dict(type='CheckpointCompatibilityHook'),
     # A NaN / Inf loss term: 'stop' (before the optimizer step, naming term and iteration) or 'skip'.
-    non_finite_loss=dict(type='NonFiniteLossHook', policy='stop'))
+    non_finite_loss=dict(type='NonFiniteLossHook', policy='stop'),
+    # Prediction panels, off as in mmdet3d: draw=True, or tools/test.py --show-dir DIR / --show.
+    visualization=dict(type='BEVSegVisualizationHook', draw=False))
 
 env_cfg = dict(
     cudnn_benchmark=False,

@@ -33,9 +33,9 @@ def test_two_process_training_and_evaluation(converted_synthetic: dict, tmp_path
 
     two_process, one_process = str(tmp_path / 'two.json'), str(tmp_path / 'one.json')
     run(['bash', 'tools/dist_test.sh', config, checkpoint, '2', '--work-dir', str(tmp_path / 'test2'),
-         '--out', two_process], PORT=str(int(port) + 1))
+         '--out-metrics', two_process], PORT=str(int(port) + 1))
     run([sys.executable, 'tools/test.py', config, checkpoint, '--work-dir', str(tmp_path / 'test1'),
-         '--out', one_process])
+         '--out-metrics', one_process])
     distributed, single = read_metrics(two_process), read_metrics(one_process)
     assert distributed.keys() == single.keys() and any(key.endswith('mIoU') for key in single)
     for key, value in single.items():

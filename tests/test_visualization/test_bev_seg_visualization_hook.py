@@ -28,7 +28,7 @@ def validation_runner(config: str, data_root: str, work_dir: str, interval: int)
         cfg[key] = None
     cfg.default_hooks.checkpoint = None
     cfg.custom_hooks = [hook for hook in cfg.get('custom_hooks', []) if 'MeanTeacher' not in hook['type']]
-    cfg.custom_hooks.append(dict(type='BEVSegVisualizationHook', interval=interval))
+    cfg.custom_hooks.append(dict(type='BEVSegVisualizationHook', draw=True, interval=interval))
     cfg.work_dir = work_dir
     return Runner.from_cfg(cfg)
 

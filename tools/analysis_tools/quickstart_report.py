@@ -1,7 +1,7 @@
 """Report folder of trained runs: per-class IoU side by side, training curves, BEV panels, metrics JSON.
 
 Each ``--run`` names a trained model: its work dir (for the logs), config, checkpoint and the metrics JSON
-that ``tools/test.py --out`` wrote. The first run is the baseline the others are compared with.
+that ``tools/test.py --out-metrics`` wrote. The first run is the baseline the others are compared with.
 
 Writes into ``--out-dir``:
     metrics.json          per run: test mIoU and every per-class IoU, best / final validation mIoU
@@ -54,7 +54,7 @@ def atomic_write_text(path: str, text: str) -> None:
 
 
 def read_test_metrics(path: str, class_names: Sequence[str]) -> Dict:
-    """``mIoU`` and ``IoU`` per class from a ``tools/test.py --out`` JSON (keys may carry a branch prefix)."""
+    """``mIoU`` and ``IoU`` per class from a ``tools/test.py --out-metrics`` JSON (keys may carry a branch prefix)."""
     if not osp.isfile(path):
         raise ReportInputError(f'metrics file not found: {path!r}')
     with open(path) as handle:
@@ -65,7 +65,7 @@ def read_test_metrics(path: str, class_names: Sequence[str]) -> Dict:
     plain = {key.split('/')[-1]: value for key, value in metrics.items()}
     missing = [key for key in ['mIoU'] + [f'IoU_{name}' for name in class_names] if key not in plain]
     if missing:
-        raise ReportInputError(f'metrics file {path!r} lacks {missing}; write it with tools/test.py --out')
+        raise ReportInputError(f'metrics file {path!r} lacks {missing}; write it with tools/test.py --out-metrics')
     return dict(mIoU=_finite_or_none(plain['mIoU']),
                 IoU=OrderedDict((name, _finite_or_none(plain[f'IoU_{name}'])) for name in class_names))
 

@@ -136,7 +136,7 @@ def derive_config(base: str, data_root: str, max_iters: int, val_interval: int, 
                                                                             window_size=logger.interval)
     custom_hooks = list(cfg.get('custom_hooks') or [])
     if not any(hook.get('type') == 'BEVSegVisualizationHook' for hook in custom_hooks):
-        custom_hooks.append(dict(type='BEVSegVisualizationHook', interval=vis_interval))
+        custom_hooks.append(dict(type='BEVSegVisualizationHook', draw=True, interval=vis_interval))
     cfg.custom_hooks = custom_hooks
     return cfg
 

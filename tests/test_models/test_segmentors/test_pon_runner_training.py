@@ -64,7 +64,7 @@ def test_cpu_config_loss_falls_and_test_tool_prints_the_iou_table(converted_synt
     assert checkpoint.is_file()
     metrics_file = tmp_path / 'metrics.json'
     result = run_tool(['tools/test.py', CPU_CONFIG, str(checkpoint), '--work-dir', str(tmp_path / 'test'),
-                       '--out', str(metrics_file), '--cfg-options', *data_options(converted_synthetic)], tmp_path)
+                       '--out-metrics', str(metrics_file), '--cfg-options', *data_options(converted_synthetic)], tmp_path)
     output = result.stdout + result.stderr
     assert 'BEV segmentation IoU (%)' in output
     for class_name in ('drivable_area', 'walkway', 'car', 'pedestrian', 'barrier', 'mIoU'):

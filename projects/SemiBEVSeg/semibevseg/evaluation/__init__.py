@@ -1,3 +1,3 @@
-from .metrics import BEVSegMetric
+from .metrics import BEVSegMetric, DumpBEVSegPredictions, load_bev_predictions
 
-__all__ = ['BEVSegMetric']
+__all__ = ['BEVSegMetric', 'DumpBEVSegPredictions', 'load_bev_predictions']

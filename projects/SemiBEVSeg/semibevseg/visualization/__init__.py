@@ -1,8 +1,9 @@
 from .bev_drawing import (EMPTY_COLOUR, INVALID_COLOUR, bev_to_display, colorize_bev, draw_bev_panel,
                           draw_comparison_panel)
 from .bev_seg_visualization_hook import BEVSegVisualizationHook
+from .panel_files import ensure_writable_dir, write_image_atomic
 
 __all__ = [
     'EMPTY_COLOUR', 'INVALID_COLOUR', 'bev_to_display', 'colorize_bev', 'draw_bev_panel', 'draw_comparison_panel',
-    'BEVSegVisualizationHook'
+    'BEVSegVisualizationHook', 'ensure_writable_dir', 'write_image_atomic'
 ]
