@@ -1,0 +1,52 @@
+# The Semi-BEVseg protocol on the synthetic world (issue 17, "The experiment"): what every method of the grid
+# shares. Held here once; the sup-only base (protocol_sup-only.py) and the semi-supervised base
+# (protocol_semi.py) take it, and each method is a child of one of them that changes only its delta.
+# Every name here starts with protocol_ so that it never collides with a key of the configs the bases extend.
+#
+# World: 24 scenes x 40 keyframes x 6 cameras, split 18 / 3 / 3 (train / val / test scenes), so that the
+# Semi-BEVseg label rule (the first int(p * 40) keyframes of each train scene) labels exactly p of them:
+#     python tools/create_data.py synthetic --out-dir data/synthetic-3way --scenes 24 --samples-per-scene 40 \
+#         --val-scenes 3 --test-scenes 3 --workers 2
+#     python tools/create_data.py nuscenes --root-path data/synthetic-3way --version v1.0-mini \
+#         --out-dir data/synthetic-3way --workers 2
+#     python tools/misc/split_labeled.py data/synthetic-3way/semibevseg_infos_train.json --ratios 0.05 0.1
+# -> 4,320 training images (216 labeled at 5 %, 432 at 10 %), 720 validation and 720 test images.
+#
+# Input and model: the CPU PON (ResNet-18, half-width FPN, quarter-width decoder) at 256 x 144 instead of
+# 400 x 300. 256 x 144 is the 1600 x 900 camera scaled by 0.16 on both axes (isotropic, unlike 400 x 300), so
+# a nuScenes-like fx ~1,260 px becomes ~202 px: reference_focal_length = 630 x 256 / 800 = 201.6 keeps PON's
+# five-level pyramid valid (pon_pyramid_layout: P3..P7 take 12.5-50, 6-12.5, 3-6, 1.5-3, 1-1.5 m). 200 x 150
+# would not: with f = 157.5 the stride-128 level gets an empty band (1.0-1.0 m) and P7 would have to go.
+#
+# Budget. Measured on the 2-core dev machine while 3-5 other jobs shared it (load average 5-7.5), so only
+# relative figures are usable: CPU seconds per training step (process_time, both threads; median of 5)
+# sup-only 256 x 144 : 400 x 300 = 3.02 : 3.65 (0.83x) and Semi-BEVseg : sup-only at 256 x 144 = 6.01 : 3.02
+# (2.0x); an evaluation forward costs ~0.22 of a training step per image. The input is not where the time
+# goes: the BEV side (dense transformers, top-down decoder at 98 x 100 and 196 x 200) has a fixed size, so a
+# smaller input saves ~17 %, not the 3.3x of its pixel count. From the issue's free-core 0.8 s per 400 x 300
+# step that gives ~0.66 s (sup) and ~1.5 s (semi) per iteration in float32, and half that with the bf16 /
+# channels_last wrapper the CPU configs are moving to (inherited here through their optim_wrapper).
+# Schedule: sup-only at 400 x 300 on all 720 images of the default world flattened at ~1,500 iterations,
+# about 4 epochs of its labeled set (README); 800 iterations are 3.7 epochs of the 432 labeled images at 10 %
+# and 7.4 of the 216 at 5 %. The grid (12 sup + 12 semi runs x 800 iterations, 8 validations on 103 images,
+# final and best checkpoints on 720 test images) is then ~4 h with bf16, ~8 h in float32: longer than 3 h,
+# within the issue's "up to about 8 hours over several sessions" (compare.py resumes run by run; --max-runs).
+# Check the first run's seconds_per_iter in results.json before planning the rest; if sup-only's validation
+# curve is still climbing at the end, raise protocol_max_iters here (every method follows).
+protocol_data_root = 'data/synthetic-3way/'
+protocol_input_size = (256, 144)  # (W, H)
+protocol_reference_focal_length = 201.6
+protocol_bev_grid = dict(x_min=-25.0, x_max=25.0, z_min=1.0, z_max=50.0, resolution=0.25)
+
+# Schedule, equal for every method: iterations of 2 labeled images (+ 2 unlabeled for the semi methods),
+# Adam 1e-3 (the CPU configs'), lr x0.5 at 3/4 of the run, validation (and a checkpoint, so a stopped run
+# resumes) every protocol_val_interval iterations.
+protocol_max_iters = 800
+protocol_val_interval = 100
+protocol_lr_milestone = 600
+
+# Validation (model selection, curves): every 7th image of the 720 of the 3 validation scenes (7 and the 6
+# cameras are coprime, so every camera appears equally often): 103 images, seconds per validation. The final
+# numbers are on all 720 images of the 3 test scenes, which nothing selects on.
+protocol_val_indices = list(range(0, 720, 7))
+protocol_num_workers = 1  # 2 cores: one loader process, torch takes the rest

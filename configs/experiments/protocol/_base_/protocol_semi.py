@@ -1,0 +1,44 @@
+# The protocol's semi-supervised base: the CPU Semi-BEVseg config
+# (configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py: Mean Teacher with its EMA
+# hook, L_sc + L_fc under the horizontal flip, conjoint rotation on labeled and unlabeled images, the same
+# ResNet-18 PON, losses, optimiser and runtime as the sup-only base) with the protocol's world, input, schedule
+# and evaluation (protocol_pon_r18-fpn_256x144_synthetic-3way.py). 2 labeled + 2 unlabeled images per
+# iteration: the same labeled images per iteration and the same iterations as sup-only. The teacher is
+# evaluated (semi_test_cfg.predict_on='teacher') and selected on (save_best='teacher/mIoU').
+_base_ = ['../../../semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
+          './protocol_pon_r18-fpn_256x144_synthetic-3way.py']
+
+data_root = _base_.protocol_data_root
+input_size = _base_.protocol_input_size
+# The method's training pipeline (conjoint rotation included, in the method config's order) at this input.
+train_pipeline = [dict(step, scale=input_size) if step['type'] == 'Resize3D' else step
+                  for step in _base_.train_pipeline]
+test_pipeline = [
+    dict(type='LoadBEVImage'),
+    dict(type='LoadBEVLabel', bev_grid=_base_.protocol_bev_grid),
+    dict(type='Resize3D', scale=input_size, keep_ratio=False),
+    dict(type='PackBEVSegInputs'),
+]
+labeled_dataset = dict(_base_.labeled_dataset, data_root=data_root, ann_file='semibevseg_infos_train_labeled-0.1.json',
+                       pipeline=train_pipeline)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, data_root=data_root,
+                         ann_file='semibevseg_infos_train_unlabeled-0.1.json', pipeline=train_pipeline)
+train_dataloader = dict(num_workers=_base_.protocol_num_workers,
+                        dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
+val_dataloader = dict(
+    num_workers=_base_.protocol_num_workers,
+    dataset=dict(data_root=data_root, ann_file='semibevseg_infos_val.json', pipeline=test_pipeline,
+                 indices=_base_.protocol_val_indices))
+test_dataloader = dict(
+    num_workers=_base_.protocol_num_workers,
+    dataset=dict(data_root=data_root, ann_file='semibevseg_infos_test.json', pipeline=test_pipeline))
+
+model = dict(segmentor=dict(view_transformer=dict(reference_focal_length=_base_.protocol_reference_focal_length)))
+
+max_iters = _base_.protocol_max_iters
+val_interval = _base_.protocol_val_interval
+param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=max_iters,
+                        milestones=[_base_.protocol_lr_milestone], gamma=0.5)]
+train_cfg = dict(max_iters=max_iters, val_interval=val_interval)
+default_hooks = dict(checkpoint=dict(by_epoch=False, interval=val_interval, max_keep_ckpts=1, save_last=True,
+                                     save_best='teacher/mIoU', rule='greater'))

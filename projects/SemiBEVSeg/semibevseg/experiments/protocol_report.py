@@ -1,0 +1,209 @@
+"""The protocol's outputs: one results JSON, a Markdown table and curves, from the per-run results.
+
+Numbers are test-scene IoUs of the final checkpoint (the protocol's result), with the best-on-validation
+checkpoint's beside them; mean and sample standard deviation over seeds per method and label ratio, and the
+paired per-seed differences to the baseline (same ratio, same seed: the same labeled images and init seed).
+"""
+import math
+import os
+import os.path as osp
+import statistics
+import tempfile
+from typing import Dict, List, Optional, Sequence
+
+import matplotlib
+
+matplotlib.use('Agg')  # files only; no display on servers or CI
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from ..datasets.converters import label_ratio_name  # noqa: E402
+from ..datasets.info_files import write_json_atomic, write_text_atomic  # noqa: E402
+
+
+def _mean_std(values: Sequence[Optional[float]]) -> Dict[str, Optional[float]]:
+    """Mean and sample standard deviation (n - 1; 0 for one value) of the defined values, with their count."""
+    present = [value for value in values if value is not None and not math.isnan(value)]
+    if not present:
+        return dict(mean=None, std=None, n=0)
+    return dict(mean=statistics.fmean(present), std=statistics.stdev(present) if len(present) > 1 else 0.0,
+                n=len(present))
+
+
+def _metric(result: dict, checkpoint: str, key: str) -> Optional[float]:
+    test = (result.get(checkpoint) or {}).get('test') or {}
+    return test.get(key)
+
+
+def summarize(results: List[dict], class_names: Sequence[str], baseline: str) -> Dict:
+    """Per (method, ratio): mean / std of the test mIoU and per-class IoU over seeds, paired differences.
+
+    Args:
+        results: Per-run results (``execute_run``).
+        class_names: The BEV classes, for the ``IoU_<class>`` keys.
+        baseline: Method the paired differences are taken to.
+
+    Returns:
+        ``{'cells': [...], 'methods': [...], 'ratios': [...]}``; every cell holds ``method``, ``ratio``,
+        ``seeds``, ``mIoU`` and ``best_val_mIoU`` (mean / std / n), ``per_seed`` mIoU, ``IoU`` per class
+        (mean / std / n) and, for methods other than the baseline, ``paired_difference`` (per seed and
+        mean / std over the seeds both have).
+    """
+    methods = list(dict.fromkeys(result['method'] for result in results))
+    ratios = sorted({result['ratio'] for result in results})
+    by_cell: Dict[tuple, Dict[int, dict]] = {}
+    for result in results:
+        by_cell.setdefault((result['method'], result['ratio']), {})[result['seed']] = result
+    cells = []
+    for method in methods:
+        for ratio in ratios:
+            runs = by_cell.get((method, ratio))
+            if not runs:
+                continue
+            seeds = sorted(runs)
+            per_seed = {str(seed): _metric(runs[seed], 'final', 'mIoU') for seed in seeds}
+            cell = dict(method=method, ratio=ratio, seeds=seeds, evaluated=runs[seeds[0]].get('evaluated'),
+                        mIoU=_mean_std(list(per_seed.values())), per_seed=per_seed,
+                        best_val_mIoU=_mean_std([_metric(runs[seed], 'best_val', 'mIoU') for seed in seeds]),
+                        IoU={name: _mean_std([_metric(runs[seed], 'final', f'IoU_{name}') for seed in seeds])
+                             for name in class_names})
+            base = by_cell.get((baseline, ratio))
+            if method != baseline and base:
+                differences = {}
+                for seed in seeds:
+                    ours, theirs = per_seed[str(seed)], _metric(base.get(seed) or {}, 'final', 'mIoU')
+                    if seed in base and ours is not None and theirs is not None:
+                        differences[str(seed)] = ours - theirs
+                cell['paired_difference'] = dict(baseline=baseline, per_seed=differences,
+                                                 **_mean_std(list(differences.values())))
+            cells.append(cell)
+    return dict(cells=cells, methods=methods, ratios=ratios, baseline=baseline)
+
+
+def _pct(stats: Dict[str, Optional[float]], signed: bool = False) -> str:
+    if stats.get('mean') is None:
+        return '-'
+    mean = f'{100 * stats["mean"]:+.2f}' if signed else f'{100 * stats["mean"]:.2f}'
+    return mean if stats.get('n', 0) < 2 else f'{mean} ± {100 * stats["std"]:.2f}'
+
+
+def markdown_report(summary: Dict, class_names: Sequence[str], title: str, notes: Sequence[str] = ()) -> str:
+    """The Markdown tables: mIoU per method and ratio, paired differences, per-class IoU per ratio."""
+    lines = [f'# {title}', '']
+    lines.extend(notes)
+    if notes:
+        lines.append('')
+    ratios = summary['ratios']
+    cells = {(cell['method'], cell['ratio']): cell for cell in summary['cells']}
+    header = '| method | evaluated | ' + ' | '.join(f'{100 * r:g} % labels' for r in ratios) + ' |'
+    lines += ['## Test mIoU (%), final checkpoint, mean ± std over seeds', '', header,
+              '| :--- | :--- |' + ' ---: |' * len(ratios)]
+    for method in summary['methods']:
+        row = [_pct(cells[(method, r)]['mIoU']) + f' (n={cells[(method, r)]["mIoU"]["n"]})'
+               if (method, r) in cells else '-' for r in ratios]
+        evaluated = next((cells[(method, r)]['evaluated'] for r in ratios if (method, r) in cells), '-')
+        lines.append(f'| {method} | {evaluated} | ' + ' | '.join(row) + ' |')
+    lines += ['', f'## Paired per-seed difference to {summary["baseline"]} (test mIoU, points)', '',
+              '| method | ' + ' | '.join(f'{100 * r:g} %: mean ± std | per seed' for r in ratios) + ' |',
+              '| :--- |' + ' ---: | :--- |' * len(ratios)]
+    for method in summary['methods']:
+        if method == summary['baseline']:
+            continue
+        row = []
+        for ratio in ratios:
+            difference = (cells.get((method, ratio)) or {}).get('paired_difference')
+            if not difference:
+                row += ['-', '-']
+                continue
+            row += [_pct(difference, signed=True),
+                    ', '.join(f'{seed}: {100 * value:+.2f}' for seed, value in difference['per_seed'].items())]
+        lines.append(f'| {method} | ' + ' | '.join(row) + ' |')
+    lines += ['', '## Best-on-validation checkpoint, test mIoU (%)', '',
+              '| method | ' + ' | '.join(f'{100 * r:g} %' for r in ratios) + ' |', '| :--- |' + ' ---: |' * len(ratios)]
+    for method in summary['methods']:
+        lines.append(f'| {method} | ' + ' | '.join(_pct(cells[(method, r)]['best_val_mIoU']) if (method, r) in cells
+                                                 else '-' for r in ratios) + ' |')
+    for ratio in ratios:
+        methods = [m for m in summary['methods'] if (m, ratio) in cells]
+        lines += ['', f'## Per-class test IoU (%) at {100 * ratio:g} % labels, mean ± std over seeds', '',
+                  '| class | ' + ' | '.join(methods) + ' |', '| :--- |' + ' ---: |' * len(methods)]
+        for name in class_names:
+            lines.append(f'| {name} | ' + ' | '.join(_pct(cells[(m, ratio)]['IoU'][name]) for m in methods) + ' |')
+        lines.append('| **mIoU** | ' + ' | '.join(_pct(cells[(m, ratio)]['mIoU']) for m in methods) + ' |')
+    return '\n'.join(lines) + '\n'
+
+
+def plot_protocol_curves(results: List[dict], out_dir: str) -> List[str]:
+    """One PNG per label ratio: supervised loss and validation mIoU against iteration, per method and seed.
+
+    Returns:
+        The PNG paths (written atomically).
+    """
+    paths = []
+    for ratio in sorted({result['ratio'] for result in results}):
+        figure = Figure(figsize=(11, 4.2), dpi=100)
+        loss_axis, val_axis = figure.add_subplot(1, 2, 1), figure.add_subplot(1, 2, 2)
+        methods = list(dict.fromkeys(result['method'] for result in results))
+        colours = {method: f'C{index % 10}' for index, method in enumerate(methods)}
+        for result in (r for r in results if r['ratio'] == ratio):
+            colour, label = colours[result['method']], f'{result["method"]} seed {result["seed"]}'
+            loss = [(p['iter'], p['supervised_loss']) for p in result['curves']['supervised_loss']
+                    if p['supervised_loss'] is not None]
+            if loss:
+                loss_axis.plot(*zip(*loss), color=colour, alpha=0.6, linewidth=1, label=label)
+            key = result['best_val']['selected_on']
+            val = [(p['iter'], 100 * p[key]) for p in result['curves']['validation'] if p.get(key) is not None]
+            if val:
+                val_axis.plot(*zip(*val), color=colour, marker='o', markersize=3, alpha=0.8, label=label)
+        loss_axis.set_title('supervised loss (labeled batch)')
+        val_axis.set_title('validation mIoU (%), evaluated network (teacher for Mean Teachers)')
+        for axis in (loss_axis, val_axis):
+            axis.set_xlabel('iteration')
+            axis.grid(alpha=0.3)
+            if axis.get_lines():
+                axis.legend(fontsize=6, ncol=2)
+        figure.suptitle(f'protocol curves at {100 * ratio:g} % labels')
+        figure.tight_layout()
+        path = osp.join(out_dir, f'curves_{label_ratio_name(ratio)}.png')
+        _write_figure(figure, path)
+        paths.append(path)
+    return paths
+
+
+def _write_figure(figure: Figure, path: str) -> None:
+    directory = osp.dirname(osp.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    handle, tmp_path = tempfile.mkstemp(prefix=osp.basename(path) + '.', suffix='.tmp.png', dir=directory)
+    os.close(handle)
+    try:
+        FigureCanvasAgg(figure).print_png(tmp_path)
+        os.replace(tmp_path, path)
+    finally:
+        if osp.exists(tmp_path):
+            os.remove(tmp_path)
+
+
+def write_protocol_outputs(results: List[dict], out_dir: str, class_names: Sequence[str], baseline: str,
+                           protocol: Dict, title: str) -> Dict[str, object]:
+    """Write ``results.json`` (every run + the summary), ``results.md`` and the curves into ``out_dir``.
+
+    Args:
+        results: Per-run results of the finished runs.
+        out_dir: Output folder.
+        class_names: BEV classes.
+        baseline: Method of the paired differences.
+        protocol: What was run (methods, ratios, seeds, data root, overrides, command), stored as is.
+        title: Markdown title.
+
+    Returns:
+        Paths written: ``json``, ``markdown``, ``plots``.
+    """
+    summary = summarize(results, class_names, baseline)
+    notes = [f'{len(results)} runs; numbers on the test scenes, which nothing is selected on; the best checkpoint '
+             'is selected on the validation scenes.',
+             f'Command: `{protocol.get("command", "")}`']
+    json_path, md_path = osp.join(out_dir, 'results.json'), osp.join(out_dir, 'results.md')
+    plots = plot_protocol_curves(results, out_dir)
+    write_json_atomic(json_path, dict(protocol=protocol, summary=summary, runs=results), indent=2)
+    write_text_atomic(md_path, markdown_report(summary, class_names, title, notes))
+    return dict(json=json_path, markdown=md_path, plots=plots)

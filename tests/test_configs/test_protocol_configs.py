@@ -1,0 +1,89 @@
+"""configs/experiments/protocol/: every method at equal iterations, labeled images, input and evaluation."""
+import os.path as osp
+
+import pytest
+from mmengine.config import Config
+
+from projects.SemiBEVSeg.semibevseg.experiments import PROTOCOL_METHODS
+from projects.SemiBEVSeg.semibevseg.models.view_transformers.pon_view_transformer import pon_pyramid_layout
+from projects.SemiBEVSeg.semibevseg.structures import BEVGrid
+
+REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
+RATIOS = (0.05, 0.1)
+
+
+def _config(method: str, ratio: float) -> Config:
+    return Config.fromfile(PROTOCOL_METHODS[method].config_path(ratio, REPO_ROOT))
+
+
+def _segmentor(cfg: Config) -> dict:
+    return cfg.model.segmentor if cfg.model.type == 'SemiBEVSegmentor' else cfg.model
+
+
+def _labeled(cfg: Config) -> dict:
+    dataset = cfg.train_dataloader.dataset
+    return dataset.datasets[0] if dataset.type == 'LabeledUnlabeledDataset' else dataset
+
+
+def _labeled_per_iteration(cfg: Config) -> float:
+    if cfg.train_dataloader.dataset.type == 'LabeledUnlabeledDataset':
+        ratio = cfg.train_dataloader.sampler.source_ratio
+        return cfg.train_dataloader.batch_size * ratio[0] / sum(ratio)
+    return cfg.train_dataloader.batch_size
+
+
+@pytest.mark.parametrize('ratio', RATIOS)
+def test_methods_differ_only_in_their_delta(ratio: float) -> None:
+    configs = {name: _config(name, ratio) for name in PROTOCOL_METHODS}
+    reference = configs['sup-only']
+    for name, cfg in configs.items():
+        assert cfg.train_cfg.max_iters == reference.train_cfg.max_iters, name
+        assert cfg.train_cfg.val_interval == reference.train_cfg.val_interval, name
+        assert cfg.param_scheduler == reference.param_scheduler, name
+        assert _labeled_per_iteration(cfg) == 2, name
+        assert _labeled(cfg).ann_file == f'semibevseg_infos_train_labeled-{ratio:g}.json', name
+        assert cfg.val_dataloader.dataset.ann_file == 'semibevseg_infos_val.json', name
+        assert cfg.test_dataloader.dataset.ann_file == 'semibevseg_infos_test.json', name
+        assert 'indices' not in cfg.test_dataloader.dataset, name  # the final numbers: every test image
+        assert cfg.val_dataloader.dataset.indices == reference.val_dataloader.dataset.indices, name
+        segmentor = _segmentor(cfg)
+        for part in ('backbone', 'neck', 'view_transformer', 'decoder', 'head'):
+            assert segmentor[part] == reference.model[part], (name, part)
+        assert cfg.optim_wrapper == reference.optim_wrapper, name
+        if cfg.model.type == 'SemiBEVSegmentor':
+            assert cfg.model.semi_test_cfg.predict_on == 'teacher', name  # Mean Teachers are tested on the teacher
+            assert cfg.default_hooks.checkpoint.save_best == 'teacher/mIoU', name
+            unlabeled = cfg.train_dataloader.dataset.datasets[1]
+            assert unlabeled.ann_file == f'semibevseg_infos_train_unlabeled-{ratio:g}.json', name
+        else:
+            assert cfg.default_hooks.checkpoint.save_best == 'mIoU', name
+
+
+def test_conjoint_rotation_where_the_method_has_it_and_the_same_one() -> None:
+    def rotation(cfg: Config, index: int = 0) -> list:
+        dataset = cfg.train_dataloader.dataset
+        pipeline = (dataset.datasets[index] if dataset.type == 'LabeledUnlabeledDataset' else dataset).pipeline
+        return [(position, step) for position, step in enumerate(pipeline) if step.type == 'ConjointRotation']
+
+    configs = {name: _config(name, 0.1) for name in PROTOCOL_METHODS}
+    assert rotation(configs['sup-only']) == [] and rotation(configs['mean-teacher']) == []
+    assert rotation(configs['mean-teacher'], 1) == []
+    assert rotation(configs['semibevseg']) and rotation(configs['semibevseg'], 1) == rotation(configs['semibevseg'])
+    assert rotation(configs['sup-only-cr']) == rotation(configs['semibevseg'])
+    assert configs['mean-teacher'].model.feature_consistency_loss is None
+    assert configs['semibevseg'].model.feature_consistency_loss is not None
+
+
+def test_input_size_and_focal_length_keep_the_pon_pyramid_valid() -> None:
+    cfg = _config('sup-only', 0.1)
+    resize = next(step for step in cfg.train_dataloader.dataset.pipeline if step.type == 'Resize3D')
+    width, height = resize.scale
+    assert width / height == pytest.approx(1600 / 900)  # isotropic from the 1600 x 900 cameras
+    vt = cfg.model.view_transformer
+    assert vt.reference_focal_length == pytest.approx(630.0 * width / 800)
+    grid = BEVGrid(**dict(vt.bev_grid, resolution=vt.feature_resolution))
+    layout = pon_pyramid_layout(grid, vt.strides, vt.reference_focal_length, vt.y_range)
+    assert [level.stride for level in layout] == [8, 16, 32, 64, 128]
+    assert layout[0].z_max == 50.0 and layout[-1].z_min == 1.0
+    # Finest (farthest) level first; each band starts where the next, nearer one ends.
+    assert all(farther.z_min == nearer.z_max for farther, nearer in zip(layout[:-1], layout[1:]))

@@ -1,0 +1,156 @@
+"""tools/experiments/compare.py: bad input named, and a stopped protocol resumed run by run, never redone."""
+import json
+import os
+import os.path as osp
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
+sys.path.insert(0, osp.join(REPO_ROOT, 'tools', 'experiments'))
+import compare  # noqa: E402
+
+from projects.SemiBEVSeg.semibevseg.experiments import (PROTOCOL_METHODS, RESULT_FILE, RUN_RECORD,  # noqa: E402
+                                                        ProtocolError, ProtocolRun, RunOverrides, run_config,
+                                                        run_state)
+
+# Smoke settings: 4 iterations, a checkpoint every 2, two validation and two test images.
+SMOKE = ['--iters', '4', '--val-interval', '2', '--val-samples', '2', '--test-samples', '2', '--num-workers', '0']
+
+
+def _fake_world(root: Path, files=('train', 'val', 'test', 'train_labeled-0.1', 'train_unlabeled-0.1')) -> str:
+    """Info files with one sample each: enough for the runner's checks, which never load images."""
+    root.mkdir(parents=True, exist_ok=True)
+    for name in files:
+        with open(root / f'semibevseg_infos_{name}.json', 'w') as stream:
+            json.dump(dict(metainfo=dict(split=name.split('_')[0]), data_list=[dict(sample_data_token='x')]), stream)
+    return str(root)
+
+
+def _error(argv) -> str:
+    with pytest.raises(SystemExit) as raised:
+        compare.main(argv)
+    return str(raised.value.code)
+
+
+def test_unknown_method_is_named_with_the_known_ones(tmp_path: Path) -> None:
+    message = _error(['--methods', 'sup-only', 'fixmatch', '--data-root', _fake_world(tmp_path / 'w')])
+    assert "unknown method 'fixmatch'" in message and 'semibevseg' in message
+
+
+@pytest.mark.parametrize('flag', ['--seeds', '--methods', '--ratios'])
+def test_an_empty_list_is_refused_naming_it(tmp_path: Path, flag: str) -> None:
+    assert f'the list of {flag[2:]} is empty' in _error([flag, '--data-root', _fake_world(tmp_path / 'w')])
+
+
+def test_missing_world_is_named(tmp_path: Path) -> None:
+    missing = str(tmp_path / 'no-world')
+    assert f'world not found: {missing!r}' in _error(['--data-root', missing, '--ratios', '0.1'])
+    # A world converted without test scenes: the test info file is named, with the flag that makes it.
+    world = _fake_world(tmp_path / 'two-way', files=('train', 'val', 'train_labeled-0.1', 'train_unlabeled-0.1'))
+    message = _error(['--data-root', world, '--ratios', '0.1'])
+    assert 'semibevseg_infos_test.json' in message and '--test-scenes' in message
+
+
+def test_ratio_without_split_file_or_config_is_named(tmp_path: Path) -> None:
+    world = _fake_world(tmp_path / 'w')
+    message = _error(['--data-root', world, '--ratios', '0.05'])
+    assert 'label ratio 0.05 has no split file' in message and 'semibevseg_infos_train_labeled-0.05.json' in message
+    assert 'split_labeled.py' in message
+    message = _error(['--data-root', world, '--ratios', '0.2'])
+    assert "method 'sup-only' has no config for label ratio 0.2" in message
+
+
+def test_every_method_has_a_config_per_default_ratio() -> None:
+    for method in PROTOCOL_METHODS.values():
+        for ratio in (0.05, 0.1):
+            assert osp.isfile(method.config_path(ratio, REPO_ROOT)), (method.name, ratio)
+
+
+def test_work_dir_of_another_config_is_refused(tmp_path: Path) -> None:
+    world = _fake_world(tmp_path / 'w')
+    run = ProtocolRun(PROTOCOL_METHODS['sup-only'], 0.1, 0)
+    cfg = run_config(run, REPO_ROOT, str(tmp_path / 'run'), RunOverrides(data_root=world, max_iters=4,
+                                                                         val_samples=1))
+    os.makedirs(cfg.work_dir)
+    with open(osp.join(cfg.work_dir, RUN_RECORD), 'w') as stream:
+        json.dump(dict(fingerprint='0' * 64), stream)
+    with pytest.raises(ProtocolError, match='holds a run of another config'):
+        run_state(cfg, 'f' * 64)
+
+
+@pytest.fixture(scope='module')
+def three_way_world(tmp_path_factory: pytest.TempPathFactory) -> str:
+    """3 scenes (train / val / test) x 3 keyframes, converted, with the 5 % split (2 labeled keyframes)."""
+    from projects.SemiBEVSeg.semibevseg.datasets.converters import convert_nuscenes, split_labeled
+    from projects.SemiBEVSeg.semibevseg.datasets.synthetic import generate_synthetic_world
+    root = str(tmp_path_factory.mktemp('three-way-world'))
+    generate_synthetic_world(root, num_scenes=3, samples_per_scene=3, seed=0, val_scenes=1, test_scenes=1)
+    convert_nuscenes(root, 'v1.0-mini', root, workers=1, progress=False)
+    split_labeled(osp.join(root, 'semibevseg_infos_train.json'), [0.05])
+    return root
+
+
+def _val_iters(work_dir: str) -> list:
+    """Validation iterations per training session (one ``<timestamp>/vis_data/scalars.json`` each)."""
+    sessions = []
+    for name in sorted(os.listdir(work_dir)):
+        path = osp.join(work_dir, name, 'vis_data', 'scalars.json')
+        if osp.isfile(path):
+            with open(path) as stream:
+                sessions.append([record['step'] for record in map(json.loads, stream) if 'mIoU' in record])
+    return sessions
+
+
+def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    from mmengine.runner import IterBasedTrainLoop
+    work_dir = str(tmp_path / 'protocol')
+    argv = ['--methods', 'sup-only', '--ratios', '0.05', '--seeds', '0', '--data-root', three_way_world,
+            '--work-dir', work_dir, *SMOKE]
+    run_dir = osp.join(work_dir, 'sup-only_0.05_seed0')
+
+    # Session 1 stops (as a killed process would) after the checkpoint of iteration 2.
+    original = IterBasedTrainLoop.run_iter
+
+    def stopped_after_two(loop, data_batch) -> None:
+        if loop.iter == 2:
+            raise KeyboardInterrupt('stopped after iteration 2')
+        original(loop, data_batch)
+
+    monkeypatch.setattr(IterBasedTrainLoop, 'run_iter', stopped_after_two)
+    with pytest.raises(KeyboardInterrupt):
+        compare.main(argv)
+    monkeypatch.undo()
+    assert osp.isfile(osp.join(run_dir, 'iter_2.pth')) and not osp.exists(osp.join(run_dir, 'iter_4.pth'))
+    assert not osp.exists(osp.join(run_dir, RESULT_FILE)) and not osp.exists(osp.join(work_dir, 'results.json'))
+
+    # Session 2 resumes from iteration 2: validation at 4 only (2 is not redone), then the tests.
+    capsys.readouterr()
+    compare.main(argv)
+    out = capsys.readouterr().out
+    assert 'partial: 1' in out and 'resuming from its last checkpoint' in out
+    assert _val_iters(run_dir) == [[2], [4]]
+    with open(osp.join(run_dir, RESULT_FILE)) as stream:
+        result = json.load(stream)
+    assert result['resumed'] and result['final']['iter'] == 4 and result['final']['checkpoint'].endswith('iter_4.pth')
+    assert 0 <= result['final']['test']['mIoU'] <= 1 and 'IoU_car' in result['final']['test']
+    assert result['best_val']['selected_on'] == 'mIoU' and result['best_val']['test'] is not None
+    assert [point['iter'] for point in result['curves']['validation']] == [2, 4]
+    stamp = os.stat(osp.join(run_dir, RESULT_FILE)).st_mtime_ns
+
+    # Session 3 finds it finished: skipped, nothing retrained or retested, counted once in the report.
+    compare.main(argv)
+    out = capsys.readouterr().out
+    assert 'finished: 1' in out and 'finished earlier, skipped' in out
+    assert os.stat(osp.join(run_dir, RESULT_FILE)).st_mtime_ns == stamp and len(_val_iters(run_dir)) == 2
+    with open(osp.join(work_dir, 'results.json')) as stream:
+        report = json.load(stream)
+    assert [run['run'] for run in report['runs']] == ['sup-only_0.05_seed0']
+    assert report['summary']['cells'][0]['mIoU']['n'] == 1
+    assert osp.isfile(osp.join(work_dir, 'results.md')) and osp.isfile(osp.join(work_dir, 'curves_0.05.png'))
+
+    # Another schedule in the same work dir is refused, not mixed with this run.
+    message = _error([arg if arg != '4' else '6' for arg in argv])
+    assert 'holds a run of another config' in message
