@@ -13,7 +13,9 @@ sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: 
 from mmengine.registry import RUNNERS
 from mmengine.runner import Runner
 
-from projects.SemiBEVSeg.semibevseg.engine import add_launch_arguments, load_tool_config
+from projects.SemiBEVSeg.semibevseg.engine import (PREEMPTED_EXIT_STATUS, NoReadableCheckpointError,
+                                                   TrainingPreempted, add_launch_arguments,
+                                                   find_resumable_checkpoint, load_tool_config)
 
 
 def parse_args() -> argparse.Namespace:
@@ -28,8 +30,8 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument('--auto-scale-lr', action='store_true',
                         help='scale the learning rate by the actual global batch size')
     parser.add_argument('--resume', nargs='?', type=str, const='auto',
-                        help='resume from the given checkpoint, or from the latest one in work-dir '
-                        'when no path is given')
+                        help='resume from the given checkpoint, or from the newest readable one in work-dir '
+                        'when no path is given (a truncated or corrupt one is named and stepped over)')
     add_launch_arguments(parser, 'train_dataloader.batch_size=4')
     return parser.parse_args()
 
@@ -47,14 +49,25 @@ def main() -> None:
         cfg.auto_scale_lr.enable = True
     if args.resume == 'auto':
         cfg.resume = True
-        cfg.load_from = None
+        try:
+            cfg.load_from = find_resumable_checkpoint(cfg.work_dir)
+        except NoReadableCheckpointError as error:
+            sys.exit(f'error: {error}')
+        if cfg.load_from is None:  # no checkpoint in work-dir yet: start from scratch, as mmengine does
+            print(f'--resume: no checkpoint in {cfg.work_dir}; training starts from scratch', file=sys.stderr)
+            cfg.resume = False
     elif args.resume is not None:
         if not osp.isfile(args.resume):
             sys.exit(f'error: checkpoint to resume from not found: {args.resume!r}')
         cfg.resume = True
         cfg.load_from = args.resume
     runner = Runner.from_cfg(cfg) if 'runner_type' not in cfg else RUNNERS.build(cfg)
-    runner.train()
+    try:
+        runner.train()
+    except TrainingPreempted as preempted:
+        # SIGTERM (PreemptionHook): the checkpoint is saved; a distinct status so tools/slurm_train.sh requeues.
+        print(f'{preempted}', file=sys.stderr)
+        sys.exit(PREEMPTED_EXIT_STATUS)
 
 
 if __name__ == '__main__':

@@ -14,6 +14,8 @@ default_hooks = dict(
     checkpoint_compatibility=dict(type='CheckpointCompatibilityHook'),
     # A NaN / Inf loss term: 'stop' (before the optimizer step, naming term and iteration) or 'skip'.
     non_finite_loss=dict(type='NonFiniteLossHook', policy='stop'),
+    # SIGTERM (slurm / Kubernetes preemption): checkpoint at the next iteration boundary, exit status 75.
+    preemption=dict(type='PreemptionHook'),
     # Prediction panels, off as in mmdet3d: draw=True, or tools/test.py --show-dir DIR / --show.
     visualization=dict(type='BEVSegVisualizationHook', draw=False))
 

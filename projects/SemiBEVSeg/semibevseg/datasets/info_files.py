@@ -1,9 +1,9 @@
 """Reading and atomically writing the project's JSON info files and label-directory stamps."""
 import json
-import os
 import os.path as osp
-import tempfile
 from typing import Any, Dict
+
+from .. import fileio
 
 LABEL_STAMP_NAME = 'label_protocol.json'
 
@@ -12,19 +12,10 @@ def write_text_atomic(path: str, text: str) -> None:
     """Write ``text`` so that ``path`` is either absent, the old file, or complete.
 
     The text goes to a temporary file in the same directory, which then replaces ``path`` in one
-    ``os.replace`` (atomic on POSIX and Windows within one file system).
+    ``os.replace`` (atomic on POSIX and Windows within one file system); a full disk raises
+    :class:`~...fileio.DiskFullError` naming the path and the bytes needed (see :mod:`...fileio.atomic_write`).
     """
-    directory = osp.dirname(osp.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    handle, tmp_path = tempfile.mkstemp(prefix=osp.basename(path) + '.', suffix='.tmp', dir=directory)
-    try:
-        with os.fdopen(handle, 'w') as stream:
-            stream.write(text)
-        os.replace(tmp_path, path)
-    except BaseException:
-        if osp.exists(tmp_path):
-            os.remove(tmp_path)
-        raise
+    fileio.write_text_atomic(path, text)
 
 
 def write_json_atomic(path: str, content: Any, indent: int = None) -> None:

@@ -1,3 +1,8 @@
+from .atomic_local_backend import ATOMIC_LOCAL_BACKEND, AtomicLocalBackend
+from .atomic_checkpoint_hook import LAST_CHECKPOINT_NAME, AtomicCheckpointHook
+from .checkpoint_fallback import (NoReadableCheckpointError, checkpoint_candidates, checkpoint_problem,
+                                  find_resumable_checkpoint)
+from .preemption_hook import PREEMPTED_EXIT_STATUS, PreemptionHook, TrainingPreempted
 from .checkpoint_safety import (checkpoint_safe_globals, history_buffer_getattr,
                                 register_checkpoint_safe_globals)
 from .checkpoint_compatibility_hook import CheckpointCompatibilityHook, checkpoint_mismatches
@@ -10,6 +15,9 @@ from .non_finite_loss_hook import NonFiniteLossHook
 from .non_finite_loss_guard import (NON_FINITE_POLICIES, NonFiniteLossError, NonFiniteLossGuardMixin,
                                     non_finite_terms)
 
-__all__ = ['CheckpointCompatibilityHook', 'EMAWarmupMeanTeacherHook', 'checkpoint_mismatches', 'checkpoint_safe_globals', 'history_buffer_getattr', 'register_checkpoint_safe_globals',
+__all__ = ['ATOMIC_LOCAL_BACKEND', 'AtomicLocalBackend', 'LAST_CHECKPOINT_NAME', 'AtomicCheckpointHook',
+           'NoReadableCheckpointError', 'checkpoint_candidates', 'checkpoint_problem', 'find_resumable_checkpoint',
+           'PREEMPTED_EXIT_STATUS', 'PreemptionHook', 'TrainingPreempted',
+           'CheckpointCompatibilityHook', 'EMAWarmupMeanTeacherHook', 'checkpoint_mismatches', 'checkpoint_safe_globals', 'history_buffer_getattr', 'register_checkpoint_safe_globals',
            'load_config', 'MixedPrecisionOptimWrapper', 'PRECISIONS', 'cpu_bfloat16_support', 'resolve_precision', 'add_launch_arguments', 'configure_launch', 'load_tool_config', 'NON_FINITE_POLICIES', 'NonFiniteLossError',
            'NonFiniteLossGuardMixin', 'NonFiniteLossHook', 'non_finite_terms']

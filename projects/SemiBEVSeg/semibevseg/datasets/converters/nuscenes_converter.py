@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from ...fileio import write_bytes_atomic
 from ...structures import BEV_CLASSES, BEVGrid
 from ..info_files import LABEL_STAMP_NAME, label_stamp, write_json_atomic
 from .bev_label_renderer import LABEL_PROTOCOLS, BEVLabelRenderer, CameraLabelInputs
@@ -87,11 +88,12 @@ def camera_label_inputs(nusc, sample_data_token: str) -> CameraLabelInputs:
 
 
 def write_png_atomic(path: str, label: np.ndarray) -> None:
-    """Write a uint16 PNG via a temporary file and ``os.replace``: the PNG at ``path`` is always complete."""
-    tmp_path = f'{path}.tmp{os.getpid()}'
-    with open(tmp_path, 'wb') as stream:
-        stream.write(encode_uint16_png(label))
-    os.replace(tmp_path, path)
+    """Write a uint16 PNG via a temporary file and ``os.replace``: the PNG at ``path`` is always complete.
+
+    Raises:
+        DiskFullError: The disk is full; names ``path`` and the bytes needed, and leaves no file at ``path``.
+    """
+    write_bytes_atomic(path, encode_uint16_png(label))
 
 
 _WORKER_RENDERER: Optional[BEVLabelRenderer] = None
