@@ -1,6 +1,7 @@
 """A tiny mmengine Runner (a linear model on random vectors) for checkpoint and preemption tests.
 
-Also a script: ``python toy_runner.py WORK_DIR MODE [MAX_ITERS]`` trains in a fresh process, where MODE is
+``toy_config.py`` is the same run as a config for ``tools/train.py`` (with ``tests/test_engine`` on
+``PYTHONPATH``). Also a script: ``python toy_runner.py WORK_DIR MODE [MAX_ITERS]`` trains in a fresh process, where MODE is
 ``plain``, ``kill-mid-write`` (SIGKILL itself half way through writing checkpoint 2) or
 ``sigterm-twice`` (SIGTERM itself at iteration 2 and again half way through the preemption save).
 """
@@ -22,6 +23,12 @@ from mmengine.model import BaseModel  # noqa: E402
 from mmengine.runner import Runner  # noqa: E402
 
 
+from mmdet3d.registry import DATASETS, MODELS  # noqa: E402
+
+TOY_CONFIG = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'toy_config.py')
+
+
+@MODELS.register_module(force=True)
 class ToyModel(BaseModel):
     """``y = w x + b`` on 4-vectors, with a squared-error loss."""
 
@@ -40,6 +47,7 @@ class ToyModel(BaseModel):
         return outputs
 
 
+@DATASETS.register_module(force=True)
 class ToyDataset(torch.utils.data.Dataset):
     """Sixteen fixed random samples."""
 

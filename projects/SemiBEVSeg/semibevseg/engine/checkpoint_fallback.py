@@ -4,7 +4,9 @@ mmengine resumes from the file named in ``<work_dir>/last_checkpoint`` and fails
 every candidate is checked before it is used: the zip records' CRCs (a torch checkpoint is a zip file; a
 truncated file has no central directory, a flipped byte fails its record's CRC, which ``torch.load`` does
 not check) and the unpickled structure (a dict with ``state_dict`` and ``meta``). Damaged files are named
-in a warning and left where they are, never deleted.
+in a warning and never deleted: once an older checkpoint is chosen, each damaged one newer than it is
+renamed to ``<name>.unreadable`` (by the first process of a distributed launch only), so the resumed run
+does not overwrite it when it saves that iteration again and the next ``--resume`` does not try it again.
 """
 import logging
 import os
@@ -75,8 +77,24 @@ def checkpoint_candidates(work_dir: str) -> Tuple[List[str], Optional[str]]:
     return paths, marker_problem
 
 
+def _launch_rank() -> int:
+    """This process's rank from the launcher's environment, before any process group exists."""
+    return int(os.environ.get('RANK', os.environ.get('SLURM_PROCID', '0')))
+
+
+def keep_aside(path: str) -> str:
+    """Rename a damaged checkpoint to ``<path>.unreadable`` (``.unreadable.<n>`` if taken); the new path."""
+    target, index = f'{path}.unreadable', 1
+    while osp.exists(target):
+        target, index = f'{path}.unreadable.{index}', index + 1
+    os.replace(path, target)
+    return target
+
+
 def find_resumable_checkpoint(work_dir: str) -> Optional[str]:
     """The newest readable checkpoint of ``work_dir``; warn naming every damaged one stepped over.
+
+    Damaged checkpoints newer than the one returned are kept as ``<name>.unreadable`` (see the module).
 
     Returns:
         Its path, or None when ``work_dir`` holds no checkpoint at all (training starts from scratch).
@@ -95,13 +113,13 @@ def find_resumable_checkpoint(work_dir: str) -> Optional[str]:
         problem = checkpoint_problem(path)
         if problem is None:
             if problems:
-                print_log(f'--resume: resuming from {path}, the newest readable checkpoint; skipped (left in '
-                          f'place): ' + '; '.join(f'{bad}: {reason}' for bad, reason in problems),
-                          logger='current', level=logging.WARNING)
+                kept = [keep_aside(bad) if _launch_rank() == 0 and osp.exists(bad) else bad for bad, _ in problems]
+                print_log(f'--resume: resuming from {path}, the newest readable checkpoint; the unreadable '
+                          f'one(s) are kept as {kept}', logger='current', level=logging.WARNING)
             return path
         problems.append((path, problem))
-        print_log(f'--resume: checkpoint {path} is unreadable ({problem}); left in place, trying an older one',
-                  logger='current', level=logging.WARNING)
+        print_log(f'--resume: checkpoint {path} is unreadable ({problem}); trying an older one', logger='current',
+                  level=logging.WARNING)
     if problems:
         raise NoReadableCheckpointError(work_dir, problems)
     return None
