@@ -10,12 +10,14 @@ import sys
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
 
+import torch
 from mmengine.registry import RUNNERS
 from mmengine.runner import Runner
 
 from projects.SemiBEVSeg.semibevseg.engine import (PREEMPTED_EXIT_STATUS, NoReadableCheckpointError,
                                                    TrainingPreempted, add_launch_arguments,
                                                    find_resumable_checkpoint, load_tool_config)
+from projects.SemiBEVSeg.semibevseg.engine.sync_bn import SYNC_BN_CHOICES, apply_sync_bn
 
 
 def parse_args() -> argparse.Namespace:
@@ -32,6 +34,8 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument('--resume', nargs='?', type=str, const='auto',
                         help='resume from the given checkpoint, or from the newest readable one in work-dir '
                         'when no path is given (a truncated or corrupt one is named and stepped over)')
+    parser.add_argument('--sync-bn', choices=SYNC_BN_CHOICES, default='none',
+                        help='synchronise BatchNorm statistics (the stem BN) across GPUs under DDP')
     add_launch_arguments(parser, 'train_dataloader.batch_size=4')
     return parser.parse_args()
 
@@ -47,6 +51,10 @@ def main() -> None:
         if 'auto_scale_lr' not in cfg:
             sys.exit(f'error: --auto-scale-lr needs an auto_scale_lr entry (base_batch_size) in {args.config}')
         cfg.auto_scale_lr.enable = True
+    try:
+        apply_sync_bn(cfg, args.sync_bn, args.launcher, torch.cuda.is_available())
+    except ValueError as error:
+        sys.exit(f'error: {error}')
     if args.resume == 'auto':
         cfg.resume = True
         try:
