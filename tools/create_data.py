@@ -38,6 +38,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     synthetic.add_argument('--seed', type=int, default=0)
     synthetic.add_argument('--workers', type=int, default=1)
     synthetic.add_argument('--version', default='v1.0-mini', help='table folder name')
+    synthetic.add_argument('--no-progress', action='store_true', help='hide the progress bar (for logs)')
 
     nuscenes = commands.add_parser('nuscenes', help='render BEV labels and write info files')
     nuscenes.add_argument('--root-path', required=True, help='nuScenes dataroot')
@@ -57,7 +58,7 @@ def create_synthetic(args: argparse.Namespace) -> None:
         args.out_dir, args.scenes if args.scenes is not None else DEFAULT_SCENES,
         args.samples_per_scene if args.samples_per_scene is not None else DEFAULT_SAMPLES_PER_SCENE,
         seed=args.seed, workers=args.workers, version=args.version, val_scenes=args.val_scenes,
-        test_scenes=args.test_scenes)
+        test_scenes=args.test_scenes, progress=not args.no_progress)
     print(json.dumps(summary, indent=2, default=str))
 
 

@@ -10,10 +10,12 @@ import json
 import multiprocessing
 import os
 import shutil
+import sys
 from typing import Dict, List, Optional, Tuple
 
 import cv2
 import numpy as np
+from tqdm import tqdm
 
 from .renderer import CameraRays, encode_jpeg, render_camera
 from .lidar import cast_sweep
@@ -141,7 +143,7 @@ def scene_split(scene_names: List[str], val_scenes: Optional[int] = None,
 def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
                              samples_per_scene: int = DEFAULT_SAMPLES_PER_SCENE, seed: int = 0, workers: int = 1,
                              version: str = 'v1.0-mini', render_scale: float = DEFAULT_RENDER_SCALE,
-                             val_scenes: Optional[int] = None, test_scenes: int = 0) -> dict:
+                             val_scenes: Optional[int] = None, test_scenes: int = 0, progress: bool = False) -> dict:
     """Write a synthetic nuScenes-format dataroot that the unmodified nuscenes-devkit loads.
 
     Args:
@@ -154,6 +156,7 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
         render_scale: Fraction of 1600 x 900 at which images are rendered before upsampling.
         val_scenes: Validation scenes of the split (``None``: a quarter of the non-test scenes).
         test_scenes: Held-out test scenes, the last ones (0: the split has no ``test`` entry).
+        progress: Show a tqdm bar of rendered keyframes on stderr.
 
     Returns:
         Summary dict: dataroot, version, seed, locations, counts per table, split sizes and split file.
@@ -178,24 +181,28 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
         shutil.rmtree(table_root)
     tasks = [(s, k) for s in range(num_scenes) for k in range(samples_per_scene)]
     lidar_stats: LidarStats = {}
-    if workers == 1:
-        _init_worker(config, out_dir, render_scale)
-        # Single-threaded OpenCV here too: its thread pool would make later forks from this process unsafe.
-        previous_threads = cv2.getNumThreads()
-        cv2.setNumThreads(1)
-        try:
-            for key, indices, points, rays in map(_render_keyframe, tasks):
-                lidar_stats[key] = (indices, points, rays)
-        finally:
-            cv2.setNumThreads(previous_threads)
-    else:
-        context = _worker_context()
-        with context.Pool(workers, initializer=_init_worker,
-                          initargs=(config, out_dir, render_scale, True)) as pool:
-            # Keyframes of a scene go to one worker together, so it builds that log's camera rays once.
-            for key, indices, points, rays in pool.imap_unordered(_render_keyframe, tasks,
-                                                                  chunksize=max(1, samples_per_scene // 2)):
-                lidar_stats[key] = (indices, points, rays)
+    with tqdm(total=len(tasks), unit='keyframe', desc='synthetic world', disable=not progress,
+              file=sys.stderr) as bar:
+        if workers == 1:
+            _init_worker(config, out_dir, render_scale)
+            # Single-threaded OpenCV here too: its thread pool would make later forks from this process unsafe.
+            previous_threads = cv2.getNumThreads()
+            cv2.setNumThreads(1)
+            try:
+                for key, indices, points, rays in map(_render_keyframe, tasks):
+                    lidar_stats[key] = (indices, points, rays)
+                    bar.update()
+            finally:
+                cv2.setNumThreads(previous_threads)
+        else:
+            context = _worker_context()
+            with context.Pool(workers, initializer=_init_worker,
+                              initargs=(config, out_dir, render_scale, True)) as pool:
+                # Keyframes of a scene go to one worker together, so it builds that log's camera rays once.
+                for key, indices, points, rays in pool.imap_unordered(_render_keyframe, tasks,
+                                                                      chunksize=max(1, samples_per_scene // 2)):
+                    lidar_stats[key] = (indices, points, rays)
+                    bar.update()
 
     for location, layout in world.layouts.items():
         atomic_write_png(os.path.join(out_dir, map_filename(location)), world.grounds[location].semantic_prior())
