@@ -48,6 +48,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     nuscenes.add_argument('--pon-convex-fill', action='store_true',
                           help="reproduce PON's labels (convex fill of rounded vertices, corner sampling)")
     nuscenes.add_argument('--no-progress', action='store_true', help='hide the progress bar')
+    nuscenes.add_argument('--skip-damaged', action='store_true',
+                          help='leave out (and count) camera samples whose image or pose is missing and keyframes '
+                          'whose lidar sweep is, instead of stopping at the first')
     return parser.parse_args(argv)
 
 
@@ -66,9 +69,10 @@ def create_nuscenes(args: argparse.Namespace) -> None:
     from projects.SemiBEVSeg.semibevseg.datasets.converters import convert_nuscenes
     summary = convert_nuscenes(args.root_path, args.version, args.out_dir, workers=max(1, args.workers),
                                protocol='pon-convex' if args.pon_convex_fill else 'exact',
-                               progress=not args.no_progress)
+                               progress=not args.no_progress, skip_damaged=args.skip_damaged)
     print(f'{summary["version"]} ({summary["label_protocol"]} labels): {summary["written"]} written, '
-          f'{summary["already_present"]} already present')
+          f'{summary["already_present"]} already present'
+          + (f', {summary["skipped"]} damaged samples skipped (listed above)' if summary['skipped'] else ''))
     for split, counts in summary['splits'].items():
         print(f'{split}: {counts["images"]:,} camera images ({counts["keyframes"]:,} keyframes, '
               f'{counts["scenes"]} scenes) -> {counts["info_file"]}')
@@ -78,14 +82,15 @@ def create_nuscenes(args: argparse.Namespace) -> None:
 
 
 def main(argv=None) -> None:
+    from projects.SemiBEVSeg.semibevseg.fileio import DiskFullError
     args = parse_args(argv)
     try:
         if args.command == 'synthetic':
             create_synthetic(args)
         else:
             create_nuscenes(args)
-    except (FileNotFoundError, ValueError) as error:
-        # Bad input: one line naming the file or value, no traceback.
+    except (FileNotFoundError, ValueError, DiskFullError) as error:
+        # Bad input or a full disk: one line naming the file or value (and the bytes needed), no traceback.
         sys.exit(f'{osp.basename(__file__)}: error: {error}')
 
 

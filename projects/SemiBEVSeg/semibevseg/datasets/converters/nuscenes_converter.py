@@ -23,8 +23,8 @@ from ..info_files import LABEL_STAMP_NAME, label_stamp, write_json_atomic
 from .bev_label_renderer import LABEL_PROTOCOLS, BEVLabelRenderer, CameraLabelInputs
 from .png_writer import encode_uint16_png
 from .map_layers import MapLayerGeometry, map_expansion_path
-from .nuscenes_inputs import (box_bottom_footprints, box_label_channel, camera_channels, check_nuscenes_dataroot,
-                              load_lidar_points, load_scene_split, sensor_to_map)
+from .nuscenes_inputs import (box_bottom_footprints, box_label_channel, camera_channels, check_map_expansion,
+                              check_nuscenes_dataroot, load_lidar_points, load_scene_split, sensor_to_map)
 
 LABEL_DIR_NAME = 'bev_labels'
 SPLITS = ('train', 'val', 'test')  # 'test' only where the scene split holds test scenes
@@ -35,8 +35,16 @@ def info_file_path(out_dir: str, split: str) -> str:
     return osp.join(out_dir, f'semibevseg_infos_{split}.json')
 
 
-def sample_task(nusc, sample: dict, location: str, label_dir: str) -> dict:
-    """Everything the workers need for one keyframe (plain arrays: no devkit object crosses processes)."""
+def sample_task(nusc, sample: dict, location: str, label_dir: str, skipped: Optional[List[str]] = None) -> dict:
+    """Everything the workers need for one keyframe (plain arrays: no devkit object crosses processes).
+
+    Args:
+        skipped: When given, a camera whose pose records are missing is left out and described here
+            instead of raising.
+
+    Raises:
+        ValueError: a missing LIDAR_TOP, or a pose token the tables do not hold (naming file and tokens).
+    """
     lidar_record = nusc.get('sample_data', sample['data']['LIDAR_TOP']) if 'LIDAR_TOP' in sample['data'] else None
     if lidar_record is None:
         raise ValueError(f'sample {sample["token"]} has no LIDAR_TOP sample_data (needed for occlusion)')
@@ -44,11 +52,18 @@ def sample_task(nusc, sample: dict, location: str, label_dir: str) -> dict:
     cameras = []
     for channel in camera_channels(nusc, sample):
         record = nusc.get('sample_data', sample['data'][channel])
+        try:
+            cam_to_map = sensor_to_map(nusc, record)
+        except ValueError as error:
+            if skipped is None:
+                raise
+            skipped.append(str(error))
+            continue
         calibration = nusc.get('calibrated_sensor', record['calibrated_sensor_token'])
         cameras.append(dict(
             sample_data_token=record['token'], channel=channel, filename=record['filename'],
             width=int(record['width']), height=int(record['height']),
-            cam_to_map=sensor_to_map(nusc, record), cam2img=np.asarray(calibration['camera_intrinsic'], dtype=float),
+            cam_to_map=cam_to_map, cam2img=np.asarray(calibration['camera_intrinsic'], dtype=float),
             label_file=osp.join(label_dir, f'{record["token"]}.png')))
     return dict(
         sample_token=sample['token'], location=location,
@@ -123,9 +138,14 @@ def convert_sample_task(task: dict, renderer: Optional[BEVLabelRenderer] = None)
     return len(todo), len(task['cameras']) - len(todo)
 
 
-def _build_plan(nusc, split_scenes: Dict[str, List[str]], root_path: str,
-                label_dir: str) -> Tuple[List[dict], Dict[str, List[dict]], Dict[str, int]]:
-    """Tasks for every keyframe of the split's scenes, the info items per split, scenes per split."""
+def _build_plan(nusc, split_scenes: Dict[str, List[str]], root_path: str, label_dir: str,
+                skipped: Optional[List[str]] = None) -> Tuple[List[dict], Dict[str, List[dict]], Dict[str, int]]:
+    """Tasks for every keyframe of the split's scenes, the info items per split, scenes per split.
+
+    Every input file and record is checked here, before anything is written. With ``skipped`` given, a
+    camera whose image or pose is missing, or a keyframe whose lidar sweep or pose is, is left out (no
+    label, no info item; keyframe indices stay those of the scene) and described in ``skipped``.
+    """
     scene_split = {name: split for split in split_scenes for name in split_scenes[split]}
     tasks, items, num_scenes = [], {split: [] for split in split_scenes}, {split: 0 for split in split_scenes}
     for scene in nusc.scene:
@@ -137,21 +157,36 @@ def _build_plan(nusc, split_scenes: Dict[str, List[str]], root_path: str,
         token, keyframe_index = scene['first_sample_token'], 0
         while token:
             sample = nusc.get('sample', token)
-            task = sample_task(nusc, sample, location, label_dir)
-            if not osp.isfile(task['lidar_path']):
-                raise FileNotFoundError(f'lidar file not found: {task["lidar_path"]} (sample {sample["token"]})')
+            try:
+                task = sample_task(nusc, sample, location, label_dir, skipped)
+                if not osp.isfile(task['lidar_path']):
+                    raise FileNotFoundError(f'lidar file not found: {task["lidar_path"]} (sample '
+                                            f'{sample["token"]})')
+            except (FileNotFoundError, ValueError) as error:
+                if skipped is None:
+                    raise
+                skipped.append(f'keyframe {sample["token"]} of scene {scene["name"]}: {error}')
+                token, keyframe_index = sample['next'], keyframe_index + 1
+                continue
+            kept = []
             for camera in task['cameras']:
                 img_file = osp.join(root_path, camera['filename'])
                 if not osp.isfile(img_file):
-                    raise FileNotFoundError(f'image file not found: {img_file} (sample_data '
-                                            f'{camera["sample_data_token"]})')
+                    message = f'image file not found: {img_file} (sample_data {camera["sample_data_token"]})'
+                    if skipped is None:
+                        raise FileNotFoundError(message)
+                    skipped.append(message)
+                    continue
+                kept.append(camera)
                 items[split].append(dict(
                     sample_data_token=camera['sample_data_token'], sample_token=sample['token'],
                     scene_name=scene['name'], keyframe_index=keyframe_index, camera=camera['channel'],
                     img_path=camera['filename'], img_width=camera['width'], img_height=camera['height'],
                     cam2img=camera['cam2img'].tolist(),
                     label_path=osp.relpath(camera['label_file'], root_path)))
-            tasks.append(task)
+            task['cameras'] = kept
+            if kept:
+                tasks.append(task)
             token, keyframe_index = sample['next'], keyframe_index + 1
     return tasks, items, num_scenes
 
@@ -173,7 +208,7 @@ def _prepare_label_dir(label_dir: str, stamp: dict) -> None:
 
 
 def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 1, protocol: str = 'exact',
-                     grid: BEVGrid = BEVGrid(), progress: bool = True) -> dict:
+                     grid: BEVGrid = BEVGrid(), progress: bool = True, skip_damaged: bool = False) -> dict:
     """Write ``<out_dir>/bev_labels/<token>.png`` for every camera keyframe and the info files.
 
     One info file per split of the scene split: train and val, plus test when the split has test scenes.
@@ -186,10 +221,15 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
         protocol: ``'exact'`` or ``'pon-convex'``.
         grid: The BEV grid.
         progress: Show a tqdm bar.
+        skip_damaged: Leave out (and count) camera samples whose image or pose record is missing and
+            keyframes whose lidar sweep or pose is, instead of failing; each is named on stderr.
+
+    Every input is checked before the first file is written, so a damaged dataroot fails (naming the file
+    and token) with nothing written; a later run on the repaired dataroot gives a clean run's bytes.
 
     Returns:
         Summary with per-split image / keyframe / scene counts, labels written and already present, and
-        ``seconds`` (``setup``: tables, maps and checks; ``labels``: rendering and writing; ``labels_cpu``:
+        ``skipped`` (count) with ``skipped_samples`` (what and why), and ``seconds`` (``setup``: tables, maps and checks; ``labels``: rendering and writing; ``labels_cpu``:
         this process's CPU time for it, i.e. without the workers'; ``total``).
     """
     from nuscenes import NuScenes
@@ -198,13 +238,18 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
         raise ValueError(f'unknown label protocol {protocol!r}, expected one of {LABEL_PROTOCOLS}')
     check_nuscenes_dataroot(root_path, version)
     split_scenes, split_path = load_scene_split(root_path)
-    nusc = NuScenes(version=version, dataroot=root_path, verbose=False)
+    try:
+        nusc = NuScenes(version=version, dataroot=root_path, verbose=False)
+    except json.JSONDecodeError as error:
+        raise ValueError(f'a nuScenes table in {osp.join(root_path, version)} is not valid JSON: {error}') from error
     label_dir = osp.join(out_dir, LABEL_DIR_NAME)
-    tasks, items, num_scenes = _build_plan(nusc, split_scenes, root_path, label_dir)
+    damaged: Optional[List[str]] = [] if skip_damaged else None
+    tasks, items, num_scenes = _build_plan(nusc, split_scenes, root_path, label_dir, damaged)
+    for message in damaged or ():
+        print(f'skipped: {message}', file=sys.stderr)
     locations = sorted({task['location'] for task in tasks})
     for location in locations:
-        if not osp.isfile(map_expansion_path(root_path, location)):
-            raise FileNotFoundError(f'map expansion file not found: {map_expansion_path(root_path, location)}')
+        check_map_expansion(map_expansion_path(root_path, location))
     renderer = BEVLabelRenderer({location: MapLayerGeometry.from_dataroot(root_path, location, protocol)
                                  for location in locations}, grid, protocol)
     _prepare_label_dir(label_dir, label_stamp(protocol, grid.to_dict(), BEV_CLASSES))
@@ -232,6 +277,7 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
     metainfo = dict(dataset='nuscenes', version=version, classes=list(BEV_CLASSES), bev_grid=grid.to_dict(),
                     label_protocol=protocol, scene_split=osp.basename(split_path))
     summary = dict(version=version, label_protocol=protocol, written=written, already_present=present, splits={},
+                   skipped=len(damaged or ()), skipped_samples=list(damaged or ()),
                    seconds=dict(setup=labels_start - start, labels=labels_seconds, labels_cpu=labels_cpu_seconds))
     for split in (name for name in SPLITS if name in split_scenes):
         path = info_file_path(out_dir, split)

@@ -35,6 +35,7 @@ def check_nuscenes_dataroot(dataroot: str, version: str) -> None:
         path = osp.join(table_root, f'{table}.json')
         if not osp.isfile(path):
             raise FileNotFoundError(f'nuScenes table missing: {path}')
+        check_table_complete(path)
     try:
         with open(osp.join(table_root, 'map.json')) as stream:
             map_records = json.load(stream)
@@ -44,6 +45,48 @@ def check_nuscenes_dataroot(dataroot: str, version: str) -> None:
         path = osp.join(dataroot, record['filename'])
         if not osp.isfile(path):
             raise FileNotFoundError(f'map mask missing: {path} (named by {table_root}/map.json)')
+
+
+def _edge_byte(stream, from_end: bool) -> bytes:
+    """The first (or last) non-whitespace byte of a file, reading at most a few KiB."""
+    size = stream.seek(0, os.SEEK_END)
+    start = max(0, size - 4096) if from_end else 0
+    stream.seek(start)
+    chunk = stream.read(4096).strip()
+    return chunk[-1:] if from_end else chunk[:1]
+
+
+def check_table_complete(path: str) -> None:
+    """Refuse a table JSON that is cut short, without parsing it (a JSON list starts with ``[``, ends with ``]``).
+
+    Raises:
+        ValueError: naming the file, when it is empty or does not end like a complete JSON list.
+    """
+    with open(path, 'rb') as stream:
+        first, last = _edge_byte(stream, False), _edge_byte(stream, True)
+    if first != b'[' or last != b']':
+        raise ValueError(f'nuScenes table {path} is cut short or not a JSON list (starts with {first!r}, ends with '
+                         f'{last!r}); copy it again from the nuScenes download')
+
+
+def check_map_expansion(path: str) -> None:
+    """Refuse a map expansion ``NuScenesMap`` cannot read, naming the file (the devkit's message does not).
+
+    Raises:
+        FileNotFoundError: the file is missing.
+        ValueError: it is not valid JSON, or its ``version`` is below 1.3 (compared as the devkit does).
+    """
+    if not osp.isfile(path):
+        raise FileNotFoundError(f'map expansion file not found: {path}')
+    try:
+        with open(path) as stream:
+            version = json.load(stream).get('version', '1.0')
+    except (json.JSONDecodeError, AttributeError) as error:
+        raise ValueError(f'map expansion file {path} could not be loaded: not a valid JSON object ({error})') \
+            from error
+    if str(version) < '1.3':
+        raise ValueError(f'map expansion file {path} could not be loaded: its version is {version!r}, NuScenesMap '
+                         f'needs 1.3 or newer (nuScenes-map-expansion-v1.3)')
 
 
 def load_scene_split(dataroot: str) -> Tuple[Dict[str, List[str]], str]:
@@ -142,10 +185,24 @@ def pose_matrix(record: dict) -> np.ndarray:
     return transform_matrix(record['translation'], Quaternion(record['rotation']))
 
 
+def _record(nusc, table: str, token: str, sample_data: dict) -> dict:
+    try:
+        return nusc.get(table, token)
+    except KeyError:
+        raise ValueError(f'sample_data {sample_data["token"]} ({sample_data.get("filename", "?")}) names '
+                         f'{table} {token}, which {osp.join(nusc.table_root, table + ".json")} does not '
+                         f'hold') from None
+
+
 def sensor_to_map(nusc, sample_data: dict) -> np.ndarray:
-    """``ego_pose @ calibrated_sensor`` of a sample_data record: sensor frame -> map frame."""
-    pose = pose_matrix(nusc.get('ego_pose', sample_data['ego_pose_token']))
-    return pose @ pose_matrix(nusc.get('calibrated_sensor', sample_data['calibrated_sensor_token']))
+    """``ego_pose @ calibrated_sensor`` of a sample_data record: sensor frame -> map frame.
+
+    Raises:
+        ValueError: a pose token the tables do not hold, naming the table file and both tokens.
+    """
+    pose = pose_matrix(_record(nusc, 'ego_pose', sample_data['ego_pose_token'], sample_data))
+    return pose @ pose_matrix(_record(nusc, 'calibrated_sensor', sample_data['calibrated_sensor_token'],
+                                      sample_data))
 
 
 def camera_channels(nusc, sample: dict) -> List[str]:
