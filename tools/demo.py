@@ -1,14 +1,21 @@
-"""BEV prediction for one camera image: a panel of the image, the predicted map and per-class probabilities.
+"""BEV prediction for camera images: a panel of the image, the predicted map and per-class probabilities.
 
 The image goes through the config's test pipeline (without the label loader), so it is resized exactly as
 in evaluation and its intrinsics K are scaled with it. Cells outside the camera's horizontal field of view
 are drawn black. A semi-supervised config predicts with its teacher unless ``--branch student``.
+
+IMAGE may be a folder: every .jpg / .jpeg / .png / .bmp in it (sorted) is predicted and ``--out`` is then a
+folder receiving ``<image stem>.png`` (``--save-probs`` a folder of ``<image stem>.npz``). Intrinsics for a
+folder: ``--intrinsics`` (one K for all), ``--calib FILE`` (one K for all, or a JSON object mapping each image
+file name to its K), or ``--calib DIR`` (one calibration file per image, ``<image stem>.json`` or ``.txt``).
+Every image and its K are checked before the first prediction, so bad input writes nothing.
 
 Examples:
     python tools/demo.py photo.jpg --intrinsics 1266.4 1266.4 816.3 491.5 CONFIG CHECKPOINT --out bev.png
     python tools/demo.py photo.jpg --calib calib.json CONFIG CHECKPOINT --out bev.png
     python tools/demo.py --nuscenes-root data/nuscenes --version v1.0-mini --token SAMPLE_DATA_TOKEN \
         CONFIG CHECKPOINT --out bev.png
+    python tools/demo.py photos/ --calib calib/ CONFIG CHECKPOINT --out panels/
 """
 import argparse
 import json
@@ -16,7 +23,7 @@ import os
 import os.path as osp
 import sys
 import tempfile
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
 
@@ -30,10 +37,10 @@ class DemoInputError(ValueError):
 def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description='BEV segmentation of one camera image',
                                      formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    parser.add_argument('image', nargs='?', help='camera image (not used with --token)')
+    parser.add_argument('image', nargs='?', help='camera image or folder of images (not used with --token)')
     parser.add_argument('config', help='model config file')
     parser.add_argument('checkpoint', help='checkpoint trained with that config')
-    parser.add_argument('--out', required=True, help='output panel (.png)')
+    parser.add_argument('--out', required=True, help='output panel (.png); a folder when IMAGE is a folder')
     camera = parser.add_mutually_exclusive_group()
     camera.add_argument('--intrinsics', nargs=4, type=float, metavar=('FX', 'FY', 'CX', 'CY'),
                         help='pinhole intrinsics of IMAGE at its own resolution, in pixels')
@@ -45,7 +52,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--branch', choices=['teacher', 'student'], default=None,
                         help='branch of a semi-supervised model (default: its semi_test_cfg.predict_on)')
     parser.add_argument('--device', default='cpu', help='torch device, e.g. cpu or cuda:0')
-    parser.add_argument('--save-probs', help='also write the probabilities (14 x Z x X float16) to this .npz')
+    parser.add_argument('--save-probs', help='also write the probabilities (14 x Z x X float16) to this .npz '
+                        '(a folder when IMAGE is a folder)')
     return parser.parse_intermixed_args(argv)
 
 
@@ -130,6 +138,80 @@ def resolve_camera(args: argparse.Namespace) -> Tuple[str, np.ndarray, Optional[
     if not osp.isfile(image_path):
         raise DemoInputError(f'image file not found: {image_path!r}')
     return image_path, K, label_path
+
+
+IMAGE_SUFFIXES = ('.jpg', '.jpeg', '.png', '.bmp')
+CALIB_SUFFIXES = ('.json', '.txt')
+SINGLE_K_KEYS = ('cam2img', 'camera_intrinsic', 'K')
+
+
+def folder_images(folder: str) -> List[str]:
+    """The images of a folder, sorted; refuses a folder without any."""
+    images = sorted(osp.join(folder, name) for name in os.listdir(folder)
+                    if name.lower().endswith(IMAGE_SUFFIXES) and osp.isfile(osp.join(folder, name)))
+    if not images:
+        raise DemoInputError(f'image folder {folder!r} holds no image ({", ".join(IMAGE_SUFFIXES)})')
+    return images
+
+
+def folder_intrinsics(args: argparse.Namespace, images: List[str]) -> List[np.ndarray]:
+    """One K per image of a folder, from ``--intrinsics``, a shared / mapping ``--calib`` file or a calib folder.
+
+    Raises:
+        DemoInputError: naming the image whose K is missing or wrong, and where it was looked for.
+    """
+    if args.intrinsics is not None:
+        return [check_positive_intrinsics(args.intrinsics, '--intrinsics')] * len(images)
+    if args.calib is None:
+        raise DemoInputError(f'the images of {args.image!r} need intrinsics: --intrinsics FX FY CX CY, --calib '
+                             'FILE or --calib DIR (one <image stem>.json / .txt per image)')
+    if osp.isdir(args.calib):
+        matrices = []
+        for image in images:
+            stem = osp.splitext(osp.basename(image))[0]
+            found = [osp.join(args.calib, stem + suffix) for suffix in CALIB_SUFFIXES
+                     if osp.isfile(osp.join(args.calib, stem + suffix))]
+            if not found:
+                raise DemoInputError(f'no calibration for image {image!r}: expected {stem}.json or {stem}.txt in '
+                                     f'--calib folder {args.calib!r}')
+            matrices.append(read_calibration(found[0]))
+        return matrices
+    if not osp.isfile(args.calib):
+        raise DemoInputError(f'calibration file not found: {args.calib!r}')
+    try:
+        with open(args.calib) as handle:
+            data = json.load(handle)
+    except json.JSONDecodeError:
+        data = None
+    if isinstance(data, dict) and not any(key in data for key in SINGLE_K_KEYS):
+        matrices = []  # a mapping: image file name (or stem) -> K
+        for image in images:
+            name = osp.basename(image)
+            entry = data.get(name, data.get(osp.splitext(name)[0]))
+            if entry is None:
+                raise DemoInputError(f'calibration file {args.calib!r} has no entry for image {name!r}')
+            matrix = np.asarray(entry.get('cam2img', entry.get('K')) if isinstance(entry, dict) else entry,
+                                dtype=np.float64)
+            if matrix.shape != (3, 3):
+                raise DemoInputError(f'calibration file {args.calib!r}: the entry of {name!r} is not a 3 x 3 K')
+            matrices.append(check_positive_intrinsics(
+                (matrix[0, 0], matrix[1, 1], matrix[0, 2], matrix[1, 2]), f'{args.calib} [{name}]'))
+        return matrices
+    return [read_calibration(args.calib)] * len(images)
+
+
+def check_output_folder(path: Optional[str], flag: str) -> None:
+    """``path`` must be (or become) a writable folder."""
+    if path is None:
+        return
+    probe = osp.join(path, f'.demo-write-probe-{os.getpid()}')
+    try:
+        os.makedirs(path, exist_ok=True)
+        with open(probe, 'wb'):
+            pass
+        os.remove(probe)
+    except OSError as error:
+        raise DemoInputError(f'{flag} {path!r} cannot be written: {error.strerror or error}') from None
 
 
 # ------------------------------------------------------------------------------------------------- model
@@ -233,19 +315,8 @@ def write_atomic(path: str, write) -> None:
             os.remove(tmp_path)
 
 
-def main(argv=None) -> None:
-    args = parse_args(argv)
-    try:
-        if not args.out.lower().endswith('.png'):
-            raise DemoInputError(f'--out {args.out!r} must be a .png file')
-        if args.save_probs and not args.save_probs.endswith('.npz'):
-            raise DemoInputError(f'--save-probs {args.save_probs!r} must be a .npz file')
-        image_path, K, label_path = resolve_camera(args)
-        cfg, model = build_model(args.config, args.checkpoint, args.device, args.branch)
-        batch = prepare_inputs(cfg, image_path, K)
-    except DemoInputError as error:
-        sys.exit(f'demo.py: error: {error}')
-
+def render(cfg, model, batch: Dict, image_path: str, label_path: Optional[str]):
+    """Predict one prepared batch -> (panel RGB, probabilities, K of the network input, predicted classes)."""
     import cv2
     from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES, decode_bev_label
     from projects.SemiBEVSeg.semibevseg.visualization import draw_bev_panel
@@ -262,16 +333,68 @@ def main(argv=None) -> None:
         np.ascontiguousarray(image), sample.pred_bev_seg.label, pred_probs=probs, gt_labels=gt_labels,
         gt_valid=gt_valid, pred_valid=field_of_view(cfg, input_K, input_width), class_names=BEV_CLASSES,
         title=f'{osp.basename(image_path)}  (input {input_width} x {input_height})')
+    present = [name for name, mask in zip(BEV_CLASSES, sample.pred_bev_seg.label.cpu().numpy()) if mask.any()]
+    return panel, probs, input_K, present
+
+
+def write_outputs(panel: np.ndarray, probs: np.ndarray, input_K: np.ndarray, out: str,
+                  probs_out: Optional[str]) -> None:
+    """The panel PNG (and the probabilities .npz), each written atomically."""
+    import cv2
 
     def write_panel(tmp_path: str) -> None:
         if not cv2.imwrite(tmp_path, panel[..., ::-1]):
-            raise OSError(f'cannot write {args.out}')
+            raise OSError(f'cannot write {out}')
 
-    write_atomic(args.out, write_panel)
-    if args.save_probs:
-        write_atomic(args.save_probs, lambda tmp_path: np.savez_compressed(
+    write_atomic(out, write_panel)
+    if probs_out:
+        write_atomic(probs_out, lambda tmp_path: np.savez_compressed(
             tmp_path, probs=probs.astype(np.float16), cam2img=input_K))
-    present = [name for name, mask in zip(BEV_CLASSES, sample.pred_bev_seg.label.cpu().numpy()) if mask.any()]
+
+
+def run_folder(args: argparse.Namespace) -> None:
+    """Folder mode: check every image and K, then predict and write one panel per image."""
+    try:
+        if args.token or args.nuscenes_root:
+            raise DemoInputError('a folder of images takes no --nuscenes-root / --token')
+        images = folder_images(args.image)
+        matrices = folder_intrinsics(args, images)
+        for flag, path in (('--out', args.out), ('--save-probs', args.save_probs)):
+            if path is not None and osp.exists(path) and not osp.isdir(path):
+                raise DemoInputError(f'{flag} {path!r} must be a folder when IMAGE is a folder')
+        cfg, model = build_model(args.config, args.checkpoint, args.device, args.branch)
+        batches = [prepare_inputs(cfg, image, K) for image, K in zip(images, matrices)]
+        # Only now, with every input checked, may the output folders appear.
+        check_output_folder(args.out, '--out')
+        check_output_folder(args.save_probs, '--save-probs')
+    except DemoInputError as error:
+        sys.exit(f'demo.py: error: {error}')
+    for image, batch in zip(images, batches):
+        stem = osp.splitext(osp.basename(image))[0]
+        panel, probs, input_K, present = render(cfg, model, batch, image, None)
+        out = osp.join(args.out, f'{stem}.png')
+        write_outputs(panel, probs, input_K, out,
+                      osp.join(args.save_probs, f'{stem}.npz') if args.save_probs else None)
+        print(f'wrote {out}: predicted classes {", ".join(present) or "none"}')
+
+
+def main(argv=None) -> None:
+    args = parse_args(argv)
+    if args.image and osp.isdir(args.image):
+        run_folder(args)
+        return
+    try:
+        if not args.out.lower().endswith('.png'):
+            raise DemoInputError(f'--out {args.out!r} must be a .png file')
+        if args.save_probs and not args.save_probs.endswith('.npz'):
+            raise DemoInputError(f'--save-probs {args.save_probs!r} must be a .npz file')
+        image_path, K, label_path = resolve_camera(args)
+        cfg, model = build_model(args.config, args.checkpoint, args.device, args.branch)
+        batch = prepare_inputs(cfg, image_path, K)
+    except DemoInputError as error:
+        sys.exit(f'demo.py: error: {error}')
+    panel, probs, input_K, present = render(cfg, model, batch, image_path, label_path)
+    write_outputs(panel, probs, input_K, args.out, args.save_probs)
     print(f'wrote {args.out}: predicted classes {", ".join(present) or "none"}')
 
 
