@@ -15,8 +15,9 @@ from mmengine.registry import RUNNERS
 from mmengine.runner import Runner
 
 from projects.SemiBEVSeg.semibevseg.engine import (PREEMPTED_EXIT_STATUS, NoReadableCheckpointError,
-                                                   TrainingPreempted, add_launch_arguments,
-                                                   find_resumable_checkpoint, load_tool_config)
+                                                   TrainingPreempted, add_launch_arguments, bev_datasets,
+                                                   describe_dead_workers, find_resumable_checkpoint,
+                                                   load_tool_config)
 from projects.SemiBEVSeg.semibevseg.engine.sync_bn import SYNC_BN_CHOICES, apply_sync_bn
 
 
@@ -76,6 +77,13 @@ def main() -> None:
         # SIGTERM (PreemptionHook): the checkpoint is saved; a distinct status so tools/slurm_train.sh requeues.
         print(f'{preempted}', file=sys.stderr)
         sys.exit(PREEMPTED_EXIT_STATUS)
+    except RuntimeError as error:
+        # A data-loader worker killed while the model step runs (torch raises from its SIGCHLD handler, outside
+        # the data iterator DataLoaderFaultHook wraps): name the worker and its last sample all the same.
+        message = describe_dead_workers(error, bev_datasets(runner.train_dataloader.dataset))
+        if message is None:
+            raise
+        sys.exit(f'error: {message}')
 
 
 if __name__ == '__main__':

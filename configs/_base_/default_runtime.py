@@ -16,6 +16,8 @@ default_hooks = dict(
     non_finite_loss=dict(type='NonFiniteLossHook', policy='stop'),
     # SIGTERM (slurm / Kubernetes preemption): checkpoint at the next iteration boundary, exit status 75.
     preemption=dict(type='PreemptionHook'),
+    # A killed data-loader worker named with its last sample; the skip_unreadable total over workers and ranks.
+    data_loader_faults=dict(type='DataLoaderFaultHook'),
     # Prediction panels, off as in mmdet3d: draw=True, or tools/test.py --show-dir DIR / --show.
     visualization=dict(type='BEVSegVisualizationHook', draw=False))
 

@@ -1,10 +1,13 @@
 """Monocular BEV segmentation samples (one camera image + its BEV label) from converted nuScenes infos."""
 import json
 import logging
+import os
 import os.path as osp
+import time
 from typing import Any, Dict, List, Optional
 
 import numpy as np
+import torch
 from mmengine.dataset import BaseDataset
 from mmengine.logging import print_log
 from mmdet3d.registry import DATASETS
@@ -13,6 +16,8 @@ from ..structures import BEV_CLASSES, BEVGrid
 from .bev_palette import BEV_PALETTE
 from .info_files import LABEL_STAMP_NAME, load_info_file
 
+# Slots of the shared progress tables: 0 for the main process, 1 + worker id for a data-loader worker.
+MAX_LOADER_SLOTS = 257
 _REQUIRED_FIELDS = ('sample_data_token', 'sample_token', 'scene_name', 'keyframe_index', 'camera', 'img_path',
                     'img_width', 'img_height', 'cam2img')
 
@@ -37,7 +42,7 @@ class NuScenesBEVSegDataset(BaseDataset):
         skip_unreadable: During training, replace a sample whose image or label cannot be read by another
             one (mmengine's refetch) instead of stopping, and log each skip with the running count. Off by
             default: a broken file stops the run with its name. Never applies in ``test_mode``, where every
-            sample must be evaluated.
+            sample must be evaluated. :attr:`num_skipped` counts the skips of every data-loader worker.
         **kwargs: Passed to :class:`mmengine.dataset.BaseDataset` (pipeline, test_mode, indices, ...).
     """
 
@@ -54,7 +59,11 @@ class NuScenesBEVSegDataset(BaseDataset):
                  **kwargs: Any) -> None:
         self.with_label = with_label
         self.skip_unreadable = skip_unreadable
-        self.num_skipped = 0
+        # Shared memory (made before the workers fork, so every worker writes into the same tables; each
+        # writes only its own row): skips per worker, and per worker the last sample it started loading as
+        # (monotonic ns, index, pid), which names the sample when a worker is killed (DataLoaderFaultHook).
+        self._skips_per_slot = torch.zeros(MAX_LOADER_SLOTS, dtype=torch.int64).share_memory_()
+        self._progress_per_slot = torch.full((MAX_LOADER_SLOTS, 3), -1, dtype=torch.int64).share_memory_()
         self.bev_grid = BEVGrid(**(bev_grid or {}))
         self.check_label_files = check_label_files
         super().__init__(ann_file=ann_file, data_root=data_root,
@@ -134,14 +143,44 @@ class NuScenesBEVSegDataset(BaseDataset):
                 raise ValueError(f'labels in {label_dir} ({stamp_path}: {found}) do not match info file '
                                  f'{self.ann_file} ({expected})')
 
+    @property
+    def num_skipped(self) -> int:
+        """Samples skipped as unreadable so far, summed over this process and all its data-loader workers."""
+        return int(self._skips_per_slot.sum())
+
+    @staticmethod
+    def _loader_slot() -> int:
+        worker = torch.utils.data.get_worker_info()
+        return 0 if worker is None else min(worker.id + 1, MAX_LOADER_SLOTS - 1)
+
+    def last_loaded_by(self, pid: int) -> Optional[dict]:
+        """The last sample the process ``pid`` started loading from this dataset, or None.
+
+        Returns:
+            ``dict(worker, index, loaded_at_ns, sample_data_token, img_path, ann_file)``; ``worker`` is the
+            data-loader worker id (None for the main process).
+        """
+        rows = (self._progress_per_slot[:, 2] == pid).nonzero().flatten().tolist()
+        if not rows:
+            return None
+        slot = rows[0]
+        loaded_at, index = int(self._progress_per_slot[slot, 0]), int(self._progress_per_slot[slot, 1])
+        info = self.get_data_info(index)
+        return dict(worker=slot - 1 if slot else None, index=index, loaded_at_ns=loaded_at,
+                    sample_data_token=info.get('sample_data_token'), img_path=info.get('img_path'),
+                    ann_file=self.ann_file)
+
     def prepare_data(self, idx: int) -> Optional[dict]:
         """Run the pipeline on sample ``idx``; with ``skip_unreadable`` an unreadable file yields ``None``."""
+        slot = self._loader_slot()
+        self._progress_per_slot[slot] = torch.tensor([time.monotonic_ns(), idx, os.getpid()])
         if not self.skip_unreadable or self.test_mode:
             return super().prepare_data(idx)
         try:
             return super().prepare_data(idx)
         except (OSError, ValueError) as error:
-            self.num_skipped += 1
-            print_log(f'skipped unreadable sample {idx} of {self.ann_file} ({self.num_skipped} skipped so far in '
-                      f'this data worker): {error}', logger='current', level=logging.WARNING)
+            self._skips_per_slot[slot] += 1
+            print_log(f'skipped unreadable sample {idx} of {self.ann_file} ({int(self._skips_per_slot[slot])} '
+                      f'skipped so far by this data worker, {self.num_skipped} by all workers): {error}',
+                      logger='current', level=logging.WARNING)
             return None

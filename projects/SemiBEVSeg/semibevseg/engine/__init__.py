@@ -2,6 +2,7 @@ from .atomic_local_backend import ATOMIC_LOCAL_BACKEND, AtomicLocalBackend
 from .atomic_checkpoint_hook import LAST_CHECKPOINT_NAME, AtomicCheckpointHook
 from .checkpoint_fallback import (NoReadableCheckpointError, checkpoint_candidates, checkpoint_problem,
                                   find_resumable_checkpoint)
+from .data_loader_fault_hook import DataLoaderFaultHook, bev_datasets, describe_dead_workers
 from .preemption_hook import PREEMPTED_EXIT_STATUS, PreemptionHook, TrainingPreempted
 from .checkpoint_safety import (checkpoint_safe_globals, history_buffer_getattr,
                                 register_checkpoint_safe_globals)
@@ -17,7 +18,7 @@ from .non_finite_loss_guard import (NON_FINITE_POLICIES, NonFiniteLossError, Non
 
 __all__ = ['ATOMIC_LOCAL_BACKEND', 'AtomicLocalBackend', 'LAST_CHECKPOINT_NAME', 'AtomicCheckpointHook',
            'NoReadableCheckpointError', 'checkpoint_candidates', 'checkpoint_problem', 'find_resumable_checkpoint',
-           'PREEMPTED_EXIT_STATUS', 'PreemptionHook', 'TrainingPreempted',
+           'DataLoaderFaultHook', 'bev_datasets', 'describe_dead_workers', 'PREEMPTED_EXIT_STATUS', 'PreemptionHook', 'TrainingPreempted',
            'CheckpointCompatibilityHook', 'EMAWarmupMeanTeacherHook', 'checkpoint_mismatches', 'checkpoint_safe_globals', 'history_buffer_getattr', 'register_checkpoint_safe_globals',
            'load_config', 'MixedPrecisionOptimWrapper', 'PRECISIONS', 'cpu_bfloat16_support', 'resolve_precision', 'add_launch_arguments', 'configure_launch', 'load_tool_config', 'NON_FINITE_POLICIES', 'NonFiniteLossError',
            'NonFiniteLossGuardMixin', 'NonFiniteLossHook', 'non_finite_terms']
