@@ -113,6 +113,7 @@ def test_publish_extracts_the_teacher_as_a_bev_segmentor_that_the_sup_only_confi
     key = next(name for name, _ in segmentor.named_parameters())
     assert not torch.equal(semi[f'teacher.{key}'], semi[f'student.{key}'])  # so the check above tells them apart
 
+
 def test_publish_can_keep_both_networks_or_take_the_student(semi_checkpoint: Path, tmp_path: Path) -> None:
     both = torch.load(publish_model.publish(str(semi_checkpoint), str(tmp_path / 'both.pth'), 'none'))
     assert any(k.startswith('teacher.') for k in both['state_dict']) and 'cfg' in both['meta']

@@ -1,4 +1,4 @@
-"""tools/setup_env.sh's mmcv plan (flavour, FORCE_CUDA, wheel cache key) and setup.py's requirements, without installing."""
+"""tools/setup_env.sh's mmcv plan (flavour, FORCE_CUDA, wheel cache key) and setup.py's requirements, no install."""
 import os
 import runpy
 import subprocess

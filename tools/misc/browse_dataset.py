@@ -5,7 +5,8 @@ the project palette (invalid cells black, camera at the bottom looking up), the 
 rotation angle. Unlabeled samples of a semi-supervised config show the image only.
 
 Examples:
-    python tools/misc/browse_dataset.py configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py \
+    python tools/misc/browse_dataset.py \
+        configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py \
         --out-dir work_dirs/browse_dataset --num 8
     python tools/misc/browse_dataset.py CONFIG --out-dir DIR --force-rotation --seed 3   # every sample rotated
     python tools/misc/browse_dataset.py CONFIG --split val --out-dir DIR

@@ -19,7 +19,7 @@ from torch import nn
 
 from projects.SemiBEVSeg.semibevseg.engine import load_config
 from projects.SemiBEVSeg.semibevseg.models.backbones import (GroupNormResNet, PretrainedWeightsError,
-                                                              pretrained_weights, resolve_checkpoint)
+                                                             pretrained_weights, resolve_checkpoint)
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
 PAPER_CONFIG = REPO_ROOT / 'configs' / 'semibevseg' / 'semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py'

@@ -150,4 +150,3 @@ class BEVSegVisualizationHook(Hook):
         return draw_bev_panel(image, pred.label, pred_probs=pred.probs if 'probs' in pred else None,
                               gt_labels=None if gt is None else gt.label, gt_valid=None if gt is None else gt.valid,
                               class_names=BEV_CLASSES, palette=BEV_PALETTE, title=name or None, dpi=self.dpi)
-

@@ -9,8 +9,6 @@ The checkpoint may be a local file, an http(s) URL or a ``torchvision://resnet50
 import re
 from typing import Dict, Optional
 
-import torch
-from mmcv.cnn import build_norm_layer
 from mmdet.models.backbones import ResNet
 from mmdet3d.registry import MODELS
 from mmengine.logging import print_log
