@@ -79,3 +79,15 @@ def test_atomic_image_write_leaves_no_temporary_file(tmp_path: Path) -> None:
     write_image_atomic(str(tmp_path / 'x.png'), image)
     assert [p.name for p in tmp_path.iterdir()] == ['x.png']
     assert tuple(cv2.imread(str(tmp_path / 'x.png'))[0, 0]) == (0, 0, 255)  # BGR on disk
+
+
+def test_panel_shows_the_validity_mask_as_its_own_map() -> None:
+    from projects.SemiBEVSeg.semibevseg.visualization import draw_bev_panel
+    labels = np.zeros((14, 196, 200), bool)
+    invalid = np.zeros((196, 200), bool)  # every cell invalid: each BEV map of the panel is black
+
+    def black_pixels(show_valid: bool) -> int:
+        panel = draw_bev_panel(None, labels, gt_labels=labels, gt_valid=invalid, show_valid=show_valid)
+        return int((panel.reshape(-1, 3) == 0).all(axis=1).sum())
+
+    assert black_pixels(True) > 1.3 * black_pixels(False)  # ground truth, prediction and validity vs two maps

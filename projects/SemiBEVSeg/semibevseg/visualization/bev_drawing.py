@@ -79,11 +79,11 @@ def _add_palette_legend(figure: Figure, class_names: Sequence[str], palette: Seq
 def draw_bev_panel(image: Optional[np.ndarray], pred_labels, pred_probs=None, gt_labels=None, gt_valid=None,
                    pred_valid=None, class_names: Sequence[str] = BEV_CLASSES,
                    palette: Sequence[Colour] = BEV_PALETTE, title: Optional[str] = None,
-                   dpi: int = 80) -> np.ndarray:
+                   dpi: int = 80, show_valid: bool = False) -> np.ndarray:
     """One picture of a sample: camera image, ground truth, prediction and per-class probability.
 
     Top row: the camera image, the ground truth (when given) and the prediction, both in the project
-    palette with invalid cells black. Below: one probability map per class (0 to 1, ``viridis``) when
+    palette with invalid cells black, and with ``show_valid`` the validity mask (white valid, black invalid). Below: one probability map per class (0 to 1, ``viridis``) when
     ``pred_probs`` is given. BEV maps are drawn camera at the bottom (:func:`bev_to_display`).
 
     Args:
@@ -98,6 +98,7 @@ def draw_bev_panel(image: Optional[np.ndarray], pred_labels, pred_probs=None, gt
         palette: One RGB colour per channel.
         title: Optional figure title.
         dpi: Resolution of the rendered figure.
+        show_valid: Add the validity mask of ``gt_valid`` (or ``pred_valid``) as its own map.
 
     Returns:
         ``H' x W' x 3`` uint8 RGB image of the panel.
@@ -112,6 +113,10 @@ def draw_bev_panel(image: Optional[np.ndarray], pred_labels, pred_probs=None, gt
     if gt_labels is not None:
         top.append(('ground truth', colorize_bev(gt_labels, gt_valid, palette)))
     top.append(('prediction', colorize_bev(pred_labels, pred_valid, palette)))
+    mask = gt_valid if gt_valid is not None else pred_valid
+    if show_valid and mask is not None:
+        mask = _as_numpy(mask).astype(bool).reshape(pred_labels.shape[1:])
+        top.append(('valid cells (invalid black)', np.repeat((mask * 255).astype(np.uint8)[..., None], 3, axis=2)))
     prob_cols = 7
     prob_rows = 0 if pred_probs is None else int(np.ceil(num_classes / prob_cols))
     height = 3.4 + 2.1 * prob_rows + 0.6

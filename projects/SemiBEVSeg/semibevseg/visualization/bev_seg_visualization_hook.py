@@ -20,8 +20,8 @@ class BEVSegVisualizationHook(Hook):
     """Every ``interval`` validation (or test) iterations, a panel of the batch's first sample.
 
     The panel (:func:`draw_bev_panel`) shows the camera image as the network saw it, the ground truth and
-    the prediction in the project palette (invalid cells black) and the per-class probabilities. It goes
-    to every backend of ``runner.visualizer`` (``LocalVisBackend`` writes
+    the prediction in the project palette (invalid cells black), the validity mask and the per-class
+    probabilities. It goes to every backend of ``runner.visualizer`` (``LocalVisBackend`` writes
     ``<work_dir>/<timestamp>/vis_data/vis_image/<name>_<step>.png``; ``TensorboardVisBackend`` an image
     summary). Under ``mmdet.TeacherStudentValLoop`` the loop runs twice, once per branch, and the name
     carries the branch: ``val_teacher_batch0_0``, ``val_student_batch0_0`` (batch 0, its sample 0).
@@ -149,4 +149,5 @@ class BEVSegVisualizationHook(Hook):
         name = sample.metainfo.get('sample_data_token') or osp.basename(sample.metainfo.get('img_path', ''))
         return draw_bev_panel(image, pred.label, pred_probs=pred.probs if 'probs' in pred else None,
                               gt_labels=None if gt is None else gt.label, gt_valid=None if gt is None else gt.valid,
-                              class_names=BEV_CLASSES, palette=BEV_PALETTE, title=name or None, dpi=self.dpi)
+                              class_names=BEV_CLASSES, palette=BEV_PALETTE, title=name or None, dpi=self.dpi,
+                              show_valid=True)
