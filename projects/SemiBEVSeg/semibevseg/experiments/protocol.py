@@ -386,8 +386,12 @@ def execute_run(run: ProtocolRun, cfg: Config, log: Callable[[str], None] = prin
     best = best_checkpoint(work_dir, run_curves['validation'], run.method.val_metric)
     test_started = time.perf_counter()
     final_metrics = evaluate_checkpoint(cfg, final, osp.join(work_dir, 'test_final'), f'{run.name}-test-final')
-    best_metrics = (evaluate_checkpoint(cfg, best, osp.join(work_dir, 'test_best'), f'{run.name}-test-best')
-                    if best else None)
+    if best is None:
+        best_metrics = None
+    elif _checkpoint_iter(best) == cfg.train_cfg.max_iters:
+        best_metrics = final_metrics  # the same weights: the best validation was the last one
+    else:
+        best_metrics = evaluate_checkpoint(cfg, best, osp.join(work_dir, 'test_best'), f'{run.name}-test-best')
     best_val = None
     if best:
         best_iter = _checkpoint_iter(best)

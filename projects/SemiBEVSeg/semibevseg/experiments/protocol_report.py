@@ -156,7 +156,7 @@ def plot_protocol_curves(results: List[dict], out_dir: str) -> List[str]:
             if val:
                 val_axis.plot(*zip(*val), color=colour, marker='o', markersize=3, alpha=0.8, label=label)
         loss_axis.set_title('supervised loss (labeled batch)')
-        val_axis.set_title('validation mIoU (%), evaluated network (teacher for Mean Teachers)')
+        val_axis.set_title('validation mIoU (%) of the evaluated network')
         for axis in (loss_axis, val_axis):
             axis.set_xlabel('iteration')
             axis.grid(alpha=0.3)
