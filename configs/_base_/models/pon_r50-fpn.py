@@ -18,7 +18,7 @@ model = dict(
         out_indices=(1, 2, 3),
         style='pytorch',
         stem_norm_cfg=dict(type='BN', requires_grad=True),
-        norm_cfg=dict(type='GN', num_groups=16, requires_grad=True),
+        norm_cfg=dict(type='ChannelsLastGN', num_groups=16, requires_grad=True),
         norm_eval=False,
         bn_checkpoint='torchvision://resnet50'),
     neck=dict(
@@ -45,7 +45,7 @@ model = dict(
         channels=128,
         num_blocks=(4, 4),
         upsample=(False, True),
-        norm_cfg=dict(type='GN', num_groups=16, requires_grad=True)),
+        norm_cfg=dict(type='ChannelsLastGN', num_groups=16, requires_grad=True)),
     head=dict(
         type='DiceBEVHead',
         in_channels=256,
@@ -54,5 +54,6 @@ model = dict(
         loss=dict(type='BEVDiceLoss', use_valid_mask=True)),
     test_cfg=dict(threshold=0.5),
     # Channels-last convolutions: oneDNN's fast path on the CPU (2x with bfloat16 on AMX, see docs/results.md)
-    # and cuDNN's tensor-core layout on GPUs.
+    # and cuDNN's tensor-core layout on GPUs. ChannelsLastGN is nn.GroupNorm with a faster bfloat16 CPU path
+    # for narrow layers.
     channels_last=True)

@@ -33,7 +33,8 @@ def test_paper_model_and_schedule() -> None:
     cfg = load('pon_r50-fpn_8xb4-25e_nus-bevseg.py')
     model = cfg.model
     assert model.backbone.type == 'GroupNormResNet' and model.backbone.depth == 50
-    assert model.backbone.norm_cfg == dict(type='GN', num_groups=16, requires_grad=True)
+    # GroupNorm(16) in every block; ChannelsLastGN is nn.GroupNorm with a faster bfloat16 CPU path.
+    assert model.backbone.norm_cfg == dict(type='ChannelsLastGN', num_groups=16, requires_grad=True)
     assert model.backbone.stem_norm_cfg.type == 'BN'
     assert model.neck.add_extra_convs == 'on_input' and model.neck.relu_before_extra_convs
     assert model.neck.num_outs == 5 and model.view_transformer.reference_focal_length == 630.0

@@ -1,3 +1,4 @@
+from .layers import *  # noqa: F401,F403
 from .backbones import *  # noqa: F401,F403
 from .decoders import *  # noqa: F401,F403
 from .heads import *  # noqa: F401,F403

@@ -8,6 +8,7 @@ import torch.nn.functional as F
 from mmdet3d.registry import MODELS
 from torch import nn
 
+from ..layers import ChannelsLastGroupNorm
 from ...structures import BEVGrid, pixel_to_feature
 from .base_view_transformer import BaseViewTransformer
 
@@ -95,7 +96,7 @@ class DenseTransformer(nn.Module):
         self.channels = channels
         self.y_mid = y_mid
         self.reduce = nn.Conv2d(in_channels, channels, 1)
-        self.norm = nn.GroupNorm(num_groups, channels)
+        self.norm = ChannelsLastGroupNorm(channels, num_groups)
         # A 1x1 Conv1d over columns is one dense layer shared by all image columns.
         self.dense = nn.Conv1d(channels * layout.in_height, channels * layout.out_depth, 1)
         z_centres = layout.z_min + (torch.arange(layout.out_depth, dtype=torch.float64) + 0.5) * resolution

@@ -1,0 +1,46 @@
+"""ChannelsLastGroupNorm: a drop-in nn.GroupNorm (names, keys, results) for bfloat16 channels-last inputs."""
+import pytest
+import torch
+from mmcv.cnn import build_norm_layer
+from mmdet3d.utils import register_all_modules
+from torch import nn
+
+from projects.SemiBEVSeg.semibevseg.models.layers import FLOAT32_MAX_CHANNELS, ChannelsLastGroupNorm
+
+
+def test_builds_from_norm_cfg_with_the_group_norm_name_and_keys() -> None:
+    register_all_modules(init_default_scope=True)
+    name, layer = build_norm_layer(dict(type='ChannelsLastGN', num_groups=4), 16, postfix=1)
+    assert name == 'gn1' and isinstance(layer, ChannelsLastGroupNorm) and isinstance(layer, nn.GroupNorm)
+    assert set(layer.state_dict()) == set(nn.GroupNorm(4, 16).state_dict())
+
+
+@pytest.mark.parametrize('channels', [FLOAT32_MAX_CHANNELS // 2, FLOAT32_MAX_CHANNELS, 4 * FLOAT32_MAX_CHANNELS])
+def test_bfloat16_channels_last_matches_float32_group_norm_in_value_layout_and_gradients(channels: int) -> None:
+    torch.manual_seed(0)
+    layer = ChannelsLastGroupNorm(channels, 8)
+    with torch.no_grad():
+        layer.weight.uniform_(0.5, 1.5)
+        layer.bias.uniform_(-0.5, 0.5)
+    reference = nn.GroupNorm(8, channels)
+    reference.load_state_dict(layer.state_dict())
+    x = (3 * torch.randn(2, channels, 12, 10) + 1).to(torch.bfloat16).contiguous(memory_format=torch.channels_last)
+    x.requires_grad_()
+    x_ref = x.detach().float().requires_grad_()
+    y = layer(x)
+    y_ref = reference(x_ref)
+    assert y.dtype == torch.bfloat16 and y.is_contiguous(memory_format=torch.channels_last)
+    torch.testing.assert_close(y.float(), y_ref, atol=3e-2, rtol=2e-2)
+    upstream = torch.randn_like(y_ref)
+    y.backward(upstream.to(torch.bfloat16))
+    y_ref.backward(upstream)
+    torch.testing.assert_close(x.grad.float(), x_ref.grad, atol=3e-2, rtol=5e-2)
+    torch.testing.assert_close(layer.weight.grad, reference.weight.grad, atol=0.5, rtol=2e-2)
+
+
+def test_float32_input_is_plain_group_norm() -> None:
+    torch.manual_seed(0)
+    layer, reference = ChannelsLastGroupNorm(16, 4), nn.GroupNorm(4, 16)
+    reference.load_state_dict(layer.state_dict())
+    x = torch.randn(2, 16, 5, 6).contiguous(memory_format=torch.channels_last)
+    torch.testing.assert_close(layer(x), reference(x), rtol=0, atol=0)
