@@ -24,8 +24,9 @@
 # (2.0x); an evaluation forward costs ~0.22 of a training step per image. The input is not where the time
 # goes: the BEV side (dense transformers, top-down decoder at 98 x 100 and 196 x 200) has a fixed size, so a
 # smaller input saves ~17 %, not the 3.3x of its pixel count. From the free-core 0.8 s per 400 x 300
-# step that gives ~0.66 s (sup) and ~1.5 s (semi) per iteration in float32, and half that with the bf16 /
-# channels_last wrapper the CPU configs are moving to (inherited here through their optim_wrapper).
+# step that gives ~0.66 s (sup) and ~1.5 s (semi) per iteration in float32 (measured so, before the bf16
+# work landed), and about half that with bf16 autocast + channels_last, which the protocol inherits from the
+# CPU configs (their optim_wrapper: MixedPrecisionOptimWrapper, dtype auto; the speed target is <= 0.5x).
 # Schedule: sup-only at 400 x 300 on all 720 images of the default world flattened at ~1,500 iterations,
 # about 4 epochs of its labeled set (README); 800 iterations are 3.7 epochs of the 432 labeled images at 10 %
 # and 7.4 of the 216 at 5 %. The grid (12 sup + 12 semi runs x 800 iterations, 8 validations on 103 images,
