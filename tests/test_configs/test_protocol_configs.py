@@ -49,7 +49,9 @@ def test_methods_differ_only_in_their_delta(ratio: float) -> None:
         segmentor = _segmentor(cfg)
         for part in ('backbone', 'neck', 'view_transformer', 'decoder', 'head'):
             assert segmentor[part] == reference.model[part], (name, part)
-        assert cfg.optim_wrapper == reference.optim_wrapper, name
+        # The parity run differs from sup-only in its precision only.
+        precision = dict(dtype='float32') if name == 'sup-only-float32' else {}
+        assert cfg.optim_wrapper == dict(reference.optim_wrapper, **precision), name
         if cfg.model.type == 'SemiBEVSegmentor':
             assert cfg.model.semi_test_cfg.predict_on == 'teacher', name  # Mean Teachers are tested on the teacher
             assert cfg.default_hooks.checkpoint.save_best == 'teacher/mIoU', name
@@ -72,6 +74,16 @@ def test_conjoint_rotation_where_the_method_has_it_and_the_same_one() -> None:
     assert rotation(configs['sup-only-cr']) == rotation(configs['semibevseg'])
     assert configs['mean-teacher'].model.feature_consistency_loss is None
     assert configs['semibevseg'].model.feature_consistency_loss is not None
+    assert rotation(configs['semibevseg-normalised']) == rotation(configs['semibevseg'])
+
+
+def test_the_normalised_method_is_semibevseg_with_consistency_relative_to_the_supervised_loss() -> None:
+    for ratio in (0.05, 0.1):
+        normalised, paper = _config('semibevseg-normalised', ratio), _config('semibevseg', ratio)
+        weights = normalised.model.semi_train_cfg.pop('consistency_relative_to_supervised')
+        assert weights == dict(loss_seg_consistency=1.0, loss_feature_consistency=0.1)
+        assert normalised.model == paper.model
+        assert normalised.train_dataloader == paper.train_dataloader
 
 
 def test_input_size_and_focal_length_keep_the_pon_pyramid_valid() -> None:

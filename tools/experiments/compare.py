@@ -31,7 +31,7 @@ REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
 sys.path.insert(0, REPO_ROOT)  # noqa: E402  (the project package, as tools/train.py)
 
 from projects.SemiBEVSeg.semibevseg.experiments import (  # noqa: E402
-    BASELINE_METHOD, DEFAULT_RATIOS, DEFAULT_SEEDS, PROTOCOL_METHODS, RESULT_FILE, ProtocolError, RunOverrides,
+    BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS, PROTOCOL_METHODS, RESULT_FILE, ProtocolError, RunOverrides,
     build_grid, check_world, execute_run, run_config, run_state, config_fingerprint, write_protocol_outputs)
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES  # noqa: E402
 
@@ -42,9 +42,10 @@ DEFAULT_WORK_DIR = 'work_dirs/protocol'
 def parse_args(argv: Sequence[str] = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    parser.add_argument('--methods', nargs='*', default=list(PROTOCOL_METHODS),
+    parser.add_argument('--methods', nargs='*', default=list(DEFAULT_METHODS),
                         help=f'methods of the grid, the baseline {BASELINE_METHOD!r} among them for the paired '
-                        f'differences (default: all: {" ".join(PROTOCOL_METHODS)})')
+                        f'differences (default: {" ".join(DEFAULT_METHODS)}; also: '
+                        f'{" ".join(sorted(set(PROTOCOL_METHODS) - set(DEFAULT_METHODS)))})')
     parser.add_argument('--ratios', nargs='*', type=float, default=list(DEFAULT_RATIOS),
                         help='label ratios (default: 0.05 0.1); each needs its split_labeled.py files in the world')
     parser.add_argument('--seeds', nargs='*', type=int, default=list(DEFAULT_SEEDS), help='seeds (default: 0 1 2)')

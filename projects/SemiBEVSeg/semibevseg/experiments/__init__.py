@@ -1,6 +1,6 @@
 """Experiments: config derivation, training curves and the Semi-BEVseg protocol (grid, runs, report)."""
 from .config_derivation import evenly_spaced_subset, replace_data_roots, scale_ema_horizon, shorten_schedule
-from .protocol import (BASELINE_METHOD, DEFAULT_RATIOS, DEFAULT_SEEDS, PROTOCOL_METHODS, RESULT_FILE, RUN_RECORD,
+from .protocol import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS, PROTOCOL_METHODS, RESULT_FILE, RUN_RECORD,
                        ProtocolError, ProtocolMethod, ProtocolRun, RunOverrides, build_grid, check_world,
                        config_fingerprint, execute_run, run_config, run_state)
 from .protocol_report import markdown_report, plot_protocol_curves, summarize, write_protocol_outputs
@@ -8,7 +8,7 @@ from .training_curves import load_scalars, miou_keys, plot_curves, scalar_files,
 
 __all__ = [
     'evenly_spaced_subset', 'replace_data_roots', 'scale_ema_horizon', 'shorten_schedule', 'BASELINE_METHOD',
-    'DEFAULT_RATIOS', 'DEFAULT_SEEDS', 'PROTOCOL_METHODS', 'RESULT_FILE', 'RUN_RECORD', 'ProtocolError',
+    'DEFAULT_METHODS', 'DEFAULT_RATIOS', 'DEFAULT_SEEDS', 'PROTOCOL_METHODS', 'RESULT_FILE', 'RUN_RECORD', 'ProtocolError',
     'ProtocolMethod', 'ProtocolRun', 'RunOverrides', 'build_grid', 'check_world', 'config_fingerprint',
     'execute_run', 'run_config', 'run_state', 'markdown_report', 'plot_protocol_curves', 'summarize',
     'write_protocol_outputs', 'load_scalars', 'miou_keys', 'plot_curves', 'scalar_files', 'supervised_loss',
