@@ -52,6 +52,8 @@ def test_minimal_quickstart_writes_the_report(tmp_path: Path) -> None:
     assert [p['iter'] for p in semi_validation['teacher/mIoU']['history']] == [2, 4]
     runs = metrics['runs']
     assert abs(metrics['mIoU_gain'] - (runs['semibevseg']['test']['mIoU'] - runs['sup-only']['test']['mIoU'])) < 1e-9
+    # The report says what a user should and should not conclude from one short run.
+    assert 'not whether a method beats sup-only' in metrics['conclusion']
 
     # The side-by-side table is printed and saved.
     table = (report / 'iou_table.txt').read_text()

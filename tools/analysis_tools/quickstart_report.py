@@ -40,6 +40,13 @@ class ReportInputError(ValueError):
     """A missing or malformed input file; the message names it."""
 
 
+# What one quickstart comparison can and cannot show; it is printed with every report.
+QUICKSTART_CONCLUSION = (
+    'What to conclude: this is one seed, a few hundred iterations, on validation images of a small world; it '
+    'shows that every part runs end to end and how the runs compare at this budget, not whether a method beats '
+    'sup-only (for that, the held-out-scene protocol with 3 seeds: tools/experiments/compare.py, docs/results.md).')
+
+
 def _finite_or_none(value: float) -> Optional[float]:
     return None if value is None or (isinstance(value, float) and math.isnan(value)) else float(value)
 
@@ -212,6 +219,7 @@ def build_report(run_args: List[List[str]], out_dir: str, num_panels: int, title
     report = OrderedDict(classes=list(BEV_CLASSES), baseline=names[0], runs=runs)
     if len(names) > 1 and runs[names[0]]['test']['mIoU'] is not None and runs[names[-1]]['test']['mIoU'] is not None:
         report['mIoU_gain'] = runs[names[-1]]['test']['mIoU'] - runs[names[0]]['test']['mIoU']
+    report['conclusion'] = QUICKSTART_CONCLUSION
     os.makedirs(out_dir, exist_ok=True)
     atomic_write_text(osp.join(out_dir, 'iou_table.txt'), table + '\n')
     plot_curves(curves, osp.join(out_dir, 'training_curves.png'), title)
@@ -229,6 +237,7 @@ def build_report(run_args: List[List[str]], out_dir: str, num_panels: int, title
         for key, value in run['validation'].items():
             print(f'{name:>12} {key:<13} best {100 * value["best"]:6.2f} (iter {value["best_iter"]}), '
                   f'final {100 * value["final"]:6.2f} (iter {value["final_iter"]})')
+    print(QUICKSTART_CONCLUSION)
     print(f'report: {out_dir} (metrics.json, iou_table.txt, training_curves.png, '
           f'{len(panels)} comparison panels, {len(hook_panels)} hook panels)')
     return report
