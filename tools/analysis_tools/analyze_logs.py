@@ -13,16 +13,15 @@ Examples:
 """
 import argparse
 import math
-import os
 import os.path as osp
 import sys
-import tempfile
 from typing import Dict, List, Sequence, Tuple
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
 
 from projects.SemiBEVSeg.semibevseg.experiments.training_curves import (  # noqa: E402,F401
-    Records, load_scalars, miou_keys, plot_curves, scalar_files, supervised_loss, unlabeled_loss_keys)
+    Records, load_scalars, miou_keys, plot_curves, scalar_files, supervised_loss, unlabeled_loss_keys,
+    write_figure_atomic)
 
 
 def logged_keys(runs: Dict[str, Tuple[Records, Records]]) -> List[str]:
@@ -43,7 +42,6 @@ def plot_keys(runs: Dict[str, Tuple[Records, Records]], keys: Sequence[str], out
     Raises:
         ValueError: a key no run logged (the message lists the keys that exist).
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     available = logged_keys(runs)
     missing = [key for key in keys if key not in available]
@@ -70,16 +68,7 @@ def plot_keys(runs: Dict[str, Tuple[Records, Records]], keys: Sequence[str], out
     if title:
         figure.suptitle(title)
     figure.tight_layout()
-    directory = osp.dirname(osp.abspath(out))
-    os.makedirs(directory, exist_ok=True)
-    handle, tmp_path = tempfile.mkstemp(dir=directory, suffix='.png')
-    os.close(handle)
-    try:
-        FigureCanvasAgg(figure).print_png(tmp_path)
-        os.replace(tmp_path, out)
-    finally:
-        if osp.exists(tmp_path):
-            os.remove(tmp_path)
+    write_figure_atomic(figure, out)
     return plotted
 
 

@@ -5,20 +5,18 @@ checkpoint's beside them; mean and sample standard deviation over seeds per meth
 paired per-seed differences to the baseline (same ratio, same seed: the same labeled images and init seed).
 """
 import math
-import os
 import os.path as osp
 import statistics
-import tempfile
 from typing import Dict, List, Optional, Sequence
 
 import matplotlib
 
 matplotlib.use('Agg')  # files only; no display on servers or CI
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from ..datasets.converters import label_ratio_name  # noqa: E402
 from ..datasets.info_files import write_json_atomic, write_text_atomic  # noqa: E402
+from .training_curves import write_figure_atomic  # noqa: E402
 
 
 def _mean_std(values: Sequence[Optional[float]]) -> Dict[str, Optional[float]]:
@@ -165,22 +163,9 @@ def plot_protocol_curves(results: List[dict], out_dir: str) -> List[str]:
         figure.suptitle(f'protocol curves at {100 * ratio:g} % labels')
         figure.tight_layout()
         path = osp.join(out_dir, f'curves_{label_ratio_name(ratio)}.png')
-        _write_figure(figure, path)
+        write_figure_atomic(figure, path)
         paths.append(path)
     return paths
-
-
-def _write_figure(figure: Figure, path: str) -> None:
-    directory = osp.dirname(osp.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    handle, tmp_path = tempfile.mkstemp(prefix=osp.basename(path) + '.', suffix='.tmp.png', dir=directory)
-    os.close(handle)
-    try:
-        FigureCanvasAgg(figure).print_png(tmp_path)
-        os.replace(tmp_path, path)
-    finally:
-        if osp.exists(tmp_path):
-            os.remove(tmp_path)
 
 
 def write_protocol_outputs(results: List[dict], out_dir: str, class_names: Sequence[str], baseline: str,

@@ -147,14 +147,19 @@ def plot_curves(runs: Dict[str, Tuple[Records, Records]], out: str, title: str =
     if title:
         figure.suptitle(title)
     figure.tight_layout()
-    directory = osp.dirname(osp.abspath(out))
+    write_figure_atomic(figure, out)
+    return plotted
+
+
+def write_figure_atomic(figure: Figure, path: str) -> None:
+    """Save ``figure`` as a PNG at ``path`` through a temporary file and a rename (never half a file)."""
+    directory = osp.dirname(osp.abspath(path))
     os.makedirs(directory, exist_ok=True)
-    handle, tmp_path = tempfile.mkstemp(dir=directory, suffix='.png')
+    handle, tmp_path = tempfile.mkstemp(prefix=osp.basename(path) + '.', suffix='.tmp.png', dir=directory)
     os.close(handle)
     try:
         FigureCanvasAgg(figure).print_png(tmp_path)
-        os.replace(tmp_path, out)
+        os.replace(tmp_path, path)
     finally:
         if osp.exists(tmp_path):
             os.remove(tmp_path)
-    return plotted
