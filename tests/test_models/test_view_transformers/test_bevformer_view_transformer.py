@@ -400,7 +400,8 @@ def test_every_method_and_ablation_config_takes_the_bevformer_view_transformer()
     fragment = load_config(str(root / 'configs/_base_/models/bevformer-vt.py'))
     by_width = {cfg['in_channels']: cfg for cfg in (fragment.bevformer_view_transformer,
                                                     fragment.bevformer_view_transformer_cpu)}
-    configs = sorted((root / 'configs').glob('[!_]*/**/*.py'))
+    # Every runnable config: fragments under any _base_ folder hold no model of their own.
+    configs = sorted(path for path in (root / 'configs').glob('[!_]*/**/*.py') if '_base_' not in path.parts)
     assert len(configs) > 40
     checked = 0
     for config in configs:
