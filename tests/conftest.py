@@ -48,3 +48,27 @@ def converted_synthetic(synthetic_dataroot: str, tmp_path_factory: pytest.TempPa
     return dict(data_root=root, train_info=osp.join(root, 'semibevseg_infos_train.json'),
                 val_info=osp.join(root, 'semibevseg_infos_val.json'), labeled_info=split['labeled'],
                 unlabeled_info=split['unlabeled'], label_ratio=CONVERTED_LABEL_RATIO, summary=summary)
+
+
+@pytest.fixture
+def mmengine_messages():
+    """Messages logged through mmengine's current logger during the test, in order.
+
+    mmengine's stream handler writes to the ``sys.stdout`` of the moment the logger was created, which
+    pytest's ``capsys`` no longer sees once an earlier test created it; a handler of our own sees every record.
+    """
+    import logging
+
+    from mmengine.logging import MMLogger
+
+    messages = []
+
+    class Recorder(logging.Handler):
+
+        def emit(self, record: logging.LogRecord) -> None:
+            messages.append(record.getMessage())
+
+    logger, handler = MMLogger.get_current_instance(), Recorder()
+    logger.addHandler(handler)
+    yield messages
+    logger.removeHandler(handler)

@@ -67,7 +67,7 @@ def test_killed_worker_is_named_with_its_last_sample(tmp_path) -> None:
     assert 'sample_data_token' in message
 
 
-def test_skip_count_is_summed_over_workers(tmp_path, capsys) -> None:
+def test_skip_count_is_summed_over_workers(tmp_path, mmengine_messages) -> None:
     unreadable = ('samples/2.jpg', 'samples/3.jpg', 'samples/6.jpg')
     dataset = bev_dataset(str(tmp_path), [Unreadable(unreadable)], skip_unreadable=True)
     batches = list(loader(dataset))
@@ -78,5 +78,5 @@ def test_skip_count_is_summed_over_workers(tmp_path, capsys) -> None:
     assert hook.skipped_total() == dataset.num_skipped
     runner = SimpleNamespace(iter=0, message_hub=SimpleNamespace(update_scalar=lambda *args: None))
     hook.after_train_iter(runner, 0)
-    assert f'{dataset.num_skipped} unreadable samples skipped so far (all data workers and ranks)' in \
-        capsys.readouterr().out
+    expected = f'{dataset.num_skipped} unreadable samples skipped so far (all data workers and ranks)'
+    assert any(expected in message for message in mmengine_messages)

@@ -41,12 +41,11 @@ def flip_a_byte_of_the_weights(path: str) -> bytes:
 
 
 @pytest.mark.parametrize('damage', [truncate, flip_a_byte_of_the_weights])
-def test_damaged_latest_checkpoint_falls_back_to_the_previous_one(tmp_path, damage, capsys) -> None:
+def test_damaged_latest_checkpoint_falls_back_to_the_previous_one(tmp_path, damage, mmengine_messages) -> None:
     paths = write_checkpoints(str(tmp_path), [1, 2, 3])
     damaged = damage(paths[-1])
     assert find_resumable_checkpoint(str(tmp_path)) == paths[1]
-    output = capsys.readouterr()
-    assert f'checkpoint {paths[-1]} is unreadable' in output.out + output.err
+    assert any(f'checkpoint {paths[-1]} is unreadable' in message for message in mmengine_messages)
     assert open(f'{paths[-1]}.unreadable', 'rb').read() == damaged  # never deleted or changed
     assert not os.path.exists(paths[-1])
 

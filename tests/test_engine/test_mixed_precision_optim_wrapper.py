@@ -1,9 +1,6 @@
 """bfloat16 autocast on the CPU through the optim wrapper, its float32 fallback and its refusals."""
-import logging
-
 import pytest
 import torch
-from mmengine.logging import MMLogger
 from mmengine.optim import build_optim_wrapper
 from mmengine.registry import DefaultScope
 from torch import nn
@@ -60,25 +57,11 @@ def test_bfloat16_forward_float32_parameters_and_a_real_update(cpu_bfloat16: Non
     assert 'loss_scaler' not in wrapper.state_dict()  # bfloat16 needs no loss scaling
 
 
-class RecordingHandler(logging.Handler):
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.messages = []
-
-    def emit(self, record: logging.LogRecord) -> None:
-        self.messages.append(record.getMessage())
-
-
-def test_auto_falls_back_to_float32_with_one_log_line_naming_the_reason(no_cpu_bfloat16: None) -> None:
-    logger, handler = MMLogger.get_current_instance(), RecordingHandler()
-    logger.addHandler(handler)
-    try:
-        wrapper = build(TinyNet())
-    finally:
-        logger.removeHandler(handler)
+def test_auto_falls_back_to_float32_with_one_log_line_naming_the_reason(no_cpu_bfloat16: None,
+                                                                        mmengine_messages: list) -> None:
+    wrapper = build(TinyNet())
     assert wrapper.precision == 'float32'
-    lines = [message for message in handler.messages if message.startswith('MixedPrecisionOptimWrapper:')]
+    lines = [message for message in mmengine_messages if message.startswith('MixedPrecisionOptimWrapper:')]
     assert len(lines) == 1 and 'float32' in lines[0] and 'AVX512-BF16' in lines[0] and 'AMX' in lines[0]
     model = TinyNet()
     with wrapper.optim_context(model):

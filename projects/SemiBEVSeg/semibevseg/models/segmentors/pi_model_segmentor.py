@@ -25,7 +25,7 @@ class PiModelSegmentor(BEVSegmentor):
     it predicts, evaluates (``ValLoop``) and loads supervised checkpoints as one.
 
     Args:
-        backbone, neck, view_transformer, decoder, head, data_preprocessor, test_cfg, init_cfg:
+        backbone, neck, view_transformer, decoder, head, data_preprocessor, test_cfg, channels_last, init_cfg:
             As :class:`BEVSegmentor`.
         consistency_loss: Loss on probabilities (``mmdet.MSELoss``, the paper's weight 5e-3).
         perturbations: Perturbations that make the second view, applied in order.
@@ -35,9 +35,9 @@ class PiModelSegmentor(BEVSegmentor):
                  consistency_loss: dict = dict(type='mmdet.MSELoss', loss_weight=5e-3),
                  perturbations: Sequence[dict] = (dict(type='HorizontalFlipPerturbation'), ),
                  data_preprocessor: Optional[dict] = None, test_cfg: Optional[dict] = None,
-                 init_cfg: Optional[dict] = None) -> None:
+                 channels_last: bool = False, init_cfg: Optional[dict] = None) -> None:
         super().__init__(backbone, neck, view_transformer, decoder, head, data_preprocessor=data_preprocessor,
-                         test_cfg=test_cfg, init_cfg=init_cfg)
+                         test_cfg=test_cfg, channels_last=channels_last, init_cfg=init_cfg)
         self.consistency_loss = MODELS.build(consistency_loss)
         self.perturbations = build_perturbations(perturbations, 'PiModelSegmentor')
 

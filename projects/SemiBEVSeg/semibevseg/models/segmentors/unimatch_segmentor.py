@@ -50,7 +50,7 @@ class UniMatchSegmentor(BEVSegmentor):
     features. Evaluates (``ValLoop``) and loads checkpoints as a ``BEVSegmentor``.
 
     Args:
-        backbone, neck, view_transformer, decoder, head, data_preprocessor, test_cfg, init_cfg:
+        backbone, neck, view_transformer, decoder, head, data_preprocessor, test_cfg, channels_last, init_cfg:
             As :class:`BEVSegmentor`.
         pseudo_label_loss: :class:`BEVPseudoLabelLoss` config (threshold, ``confidence_threshold`` tau,
             criterion, ``loss_weight``).
@@ -65,9 +65,9 @@ class UniMatchSegmentor(BEVSegmentor):
                  strong_perturbations: Sequence[dict] = UNIMATCH_STRONG_PERTURBATIONS,
                  feature_dropout: float = 0.5, stream_weights: Sequence[float] = (0.25, 0.25, 0.5),
                  data_preprocessor: Optional[dict] = None, test_cfg: Optional[dict] = None,
-                 init_cfg: Optional[dict] = None) -> None:
+                 channels_last: bool = False, init_cfg: Optional[dict] = None) -> None:
         super().__init__(backbone, neck, view_transformer, decoder, head, data_preprocessor=data_preprocessor,
-                         test_cfg=test_cfg, init_cfg=init_cfg)
+                         test_cfg=test_cfg, channels_last=channels_last, init_cfg=init_cfg)
         if not 0.0 <= feature_dropout < 1.0:
             raise ValueError(f'UniMatchSegmentor.feature_dropout must lie in [0, 1), got {feature_dropout}')
         if len(stream_weights) != 3 or any(weight < 0 for weight in stream_weights):
