@@ -204,14 +204,11 @@ def check_output_folder(path: Optional[str], flag: str) -> None:
     """``path`` must be (or become) a writable folder."""
     if path is None:
         return
-    probe = osp.join(path, f'.demo-write-probe-{os.getpid()}')
+    from projects.SemiBEVSeg.semibevseg.visualization import ensure_writable_dir
     try:
-        os.makedirs(path, exist_ok=True)
-        with open(probe, 'wb'):
-            pass
-        os.remove(probe)
+        ensure_writable_dir(path, flag)
     except OSError as error:
-        raise DemoInputError(f'{flag} {path!r} cannot be written: {error.strerror or error}') from None
+        raise DemoInputError(str(error)) from None
 
 
 # ------------------------------------------------------------------------------------------------- model
