@@ -18,6 +18,7 @@ import copy
 import gc
 import glob
 import hashlib
+import inspect
 import json
 import math
 import os.path as osp
@@ -255,9 +256,20 @@ def _check_subset_fits(cfg: Config, path: str) -> None:
 
 
 def config_fingerprint(cfg: Config) -> str:
-    """SHA-256 of the resolved config without where it runs (work dir, resume, checkpoint to load)."""
-    content = {key: value for key, value in cfg.to_dict().items()
-               if key not in ('work_dir', 'experiment_name', 'resume', 'load_from', 'launcher')}
+    """SHA-256 of what the Runner builds from the config, without where it runs.
+
+    Only the Runner's own arguments count (model, loaders, loops, optimiser, schedule, hooks, evaluators,
+    randomness, ...), not the config's helper variables (``train_pipeline``, ``input_size``, ``protocol_*``):
+    those reach the run only through the Runner's arguments, so renaming or regrouping them (a refactor of
+    the config files) keeps the finished runs valid, while any change of what is built refuses them. The
+    work dir, resume flag, checkpoint to load and launcher are where and how it runs, not what.
+    """
+    from mmengine.runner import Runner
+    runner_arguments = set(inspect.signature(Runner.__init__).parameters) - {
+        'self', 'cfg', 'work_dir', 'experiment_name', 'resume', 'load_from', 'launcher'}
+    # Read by the Runner from the config itself rather than passed as arguments.
+    runner_arguments |= {'custom_imports', 'model_wrapper_cfg', 'find_unused_parameters'}
+    content = {key: value for key, value in cfg.to_dict().items() if key in runner_arguments}
     return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
 
 
