@@ -1,5 +1,7 @@
-"""tools/quickstart.sh, the main-job command, on its minimal setting: every stage runs and the report folder
-holds the per-class IoU of both methods, the training curves, BEV panels and the metrics JSON."""
+"""tools/quickstart.sh (tools/quickstart.py), the main-job command, on its minimal setting: every stage runs,
+the report folder holds the per-class IoU of both methods, the training curves, BEV panels and the metrics
+JSON, and a repeated run reuses the world and the trained runs."""
+import importlib.util
 import json
 import os
 import re
@@ -8,10 +10,21 @@ import sys
 from pathlib import Path
 
 import cv2
+import pytest
 
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def _load_tool():
+    spec = importlib.util.spec_from_file_location('semibevseg_quickstart', REPO_ROOT / 'tools' / 'quickstart.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+quickstart = _load_tool()
 
 
 def run_quickstart(*args: str, timeout: int = 1800) -> subprocess.CompletedProcess:
@@ -75,16 +88,55 @@ def test_minimal_quickstart_writes_the_report(tmp_path: Path) -> None:
     # The configs that were run are kept next to the report, so the runs can be repeated.
     assert (out_dir / 'configs' / 'sup-only.py').is_file() and (out_dir / 'configs' / 'semibevseg.py').is_file()
 
+    # Repeated: the world and both trained runs are reused, and the report shows the same numbers.
+    checkpoint_time = (out_dir / 'semibevseg' / 'iter_4.pth').stat().st_mtime_ns
+    again = run_quickstart('--tiny', '--skip-setup', '--workers', '1', '--out-dir', str(out_dir), '--data-root',
+                           str(world))
+    assert again.returncode == 0, (again.stdout + again.stderr)[-6000:]
+    assert f'reusing the world in {world} (same settings)' in again.stdout
+    for name in ('sup-only', 'semibevseg'):
+        assert f'{name} is already trained with this config' in again.stdout
+    assert 'Iter(train)' not in again.stdout
+    assert (out_dir / 'semibevseg' / 'iter_4.pth').stat().st_mtime_ns == checkpoint_time
+    assert (report / 'iou_table.txt').read_text() == table
+
 
 def test_bad_knobs_fail_before_any_work(tmp_path: Path) -> None:
-    for args, message in ((['--iters', 'ten'], "--iters must be a whole number, got 'ten'"),
+    for args, message in ((['--iters', 'ten'], "argument --iters: must be a whole number, got 'ten'"),
                           (['--iters', '4', '--val-interval', '5'], '1 <= --val-interval <= --iters'),
                           (['--scenes', '1'], '--scenes must be >= 2'),
-                          (['--frobnicate'], "unknown argument '--frobnicate'"),
+                          (['--frobnicate'], 'unrecognized arguments: --frobnicate'),
                           (['--methods', 'sup-only fixmatch'], "unknown method 'fixmatch' in --methods"),
                           (['--methods', 'cps cps'], '--methods names a method twice'),
-                          (['--seed', '-1'], "--seed must be a whole number, got '-1'")):
+                          (['--methods', ' '], '--methods is empty'),
+                          (['--seed', '-1'], "argument --seed: must be a whole number, got '-1'")):
         result = run_quickstart(*args, '--skip-setup', '--out-dir', str(tmp_path / 'out'), timeout=60)
         assert result.returncode == 2, args
         assert message in result.stderr, (args, result.stderr)
     assert not (tmp_path / 'out').exists()
+
+
+def test_tiny_sets_the_defaults_and_explicit_options_win_in_any_order(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv('QUICKSTART_ITERS', raising=False)
+    args = quickstart.parse_args(['--iters', '6', '--tiny'])
+    assert (args.iters, args.val_interval, args.scenes, args.samples_per_scene) == (6, 2, 2, 6)
+    assert (args.val_samples, args.test_samples, args.panels) == (6, 6, 2)
+    assert quickstart.parse_args(['--tiny', '--iters', '6']).iters == 6
+    default = quickstart.parse_args([])
+    assert (default.iters, default.val_interval, default.scenes, default.methods) == (200, 50, 8,
+                                                                                      ['sup-only', 'semibevseg'])
+
+
+def test_environment_variables_set_the_defaults(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv('QUICKSTART_ITERS', '30')
+    monkeypatch.setenv('QUICKSTART_VAL_INTERVAL', '10')
+    monkeypatch.setenv('QUICKSTART_METHODS', 'sup-only cps')
+    monkeypatch.setenv('QUICKSTART_SKIP_SETUP', '1')
+    args = quickstart.parse_args([])
+    assert (args.iters, args.val_interval, args.methods, args.skip_setup) == (30, 10, ['sup-only', 'cps'], True)
+    assert quickstart.parse_args(['--iters', '40']).iters == 40
+
+
+def test_every_method_has_its_cpu_config() -> None:
+    for name, method in quickstart.METHODS.items():
+        assert (REPO_ROOT / method.config).is_file(), name

@@ -1,13 +1,12 @@
-"""tools/misc/quickstart_config.py: the shortened config the quickstart trains from, for every method."""
+"""The shortened config the quickstart trains from (experiments.config_derivation), for every method."""
 import json
 import os.path as osp
-import sys
 
 import pytest
 
+from projects.SemiBEVSeg.semibevseg.experiments.config_derivation import derive_short_run_config, scale_ema_horizon
+
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
-sys.path.insert(0, osp.join(REPO_ROOT, 'tools', 'misc'))
-import quickstart_config  # noqa: E402
 
 SEMI_CONFIG = osp.join(REPO_ROOT, 'configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py')
 CPS_CONFIG = osp.join(REPO_ROOT, 'configs/baselines/cps_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py')
@@ -22,42 +21,42 @@ def data_root(tmp_path) -> str:
 
 
 def test_validation_and_test_subsets_are_separate(data_root: str) -> None:
-    cfg = quickstart_config.derive_config(SEMI_CONFIG, data_root, max_iters=200, val_interval=50, vis_interval=10,
-                                          val_samples=4, test_samples=None)
+    cfg = derive_short_run_config(SEMI_CONFIG, data_root, max_iters=200, val_interval=50, vis_interval=10,
+                                  val_samples=4, test_samples=None)
     assert cfg.val_dataloader.dataset.indices == [0, 3, 6, 9]  # spread over the split, both ends included
     assert 'indices' not in cfg.test_dataloader.dataset  # the final evaluation sees the whole split
-    cfg = quickstart_config.derive_config(SEMI_CONFIG, data_root, 200, 50, 10, val_samples=None, test_samples=2)
+    cfg = derive_short_run_config(SEMI_CONFIG, data_root, 200, 50, 10, val_samples=None, test_samples=2)
     assert 'indices' not in cfg.val_dataloader.dataset and cfg.test_dataloader.dataset.indices == [0, 9]
 
 
 def test_schedule_and_teacher_horizon_follow_the_shorter_run(data_root: str) -> None:
-    cfg = quickstart_config.derive_config(SEMI_CONFIG, data_root, max_iters=200, val_interval=50, vis_interval=10,
-                                          cfg_options={'randomness.seed': 3})
+    cfg = derive_short_run_config(SEMI_CONFIG, data_root, max_iters=200, val_interval=50, vis_interval=10,
+                                  cfg_options={'randomness.seed': 3})
     assert (cfg.train_cfg.max_iters, cfg.train_cfg.val_interval, cfg.randomness.seed) == (200, 50, 3)
     assert cfg.param_scheduler[0].milestones == [150] and cfg.param_scheduler[0].end == 200  # 1500 / 2000 of it
     (teacher_hook, ) = [hook for hook in cfg.custom_hooks if hook.type == 'EMAWarmupMeanTeacherHook']
     # 0.99 ** (2000 / 200): the ramp's ceiling makes the teacher average the same fraction of the run.
     assert teacher_hook.max_decay == pytest.approx(0.99**10) and 'momentum' not in teacher_hook
-    assert all(root == data_root + '/' for root in (cfg.val_dataloader.dataset.data_root,
-                                                     *(d.data_root for d in cfg.train_dataloader.dataset.datasets)))
+    roots = [cfg.val_dataloader.dataset.data_root, *(d.data_root for d in cfg.train_dataloader.dataset.datasets)]
+    assert all(root == data_root + '/' for root in roots)
     assert cfg.default_hooks.checkpoint.interval == 50 and cfg.default_hooks.logger.log_metric_by_epoch is False
 
 
 def test_methods_without_a_teacher_hook_get_the_panels_hook(data_root: str) -> None:
-    cfg = quickstart_config.derive_config(CPS_CONFIG, data_root, max_iters=20, val_interval=10, vis_interval=5)
+    cfg = derive_short_run_config(CPS_CONFIG, data_root, max_iters=20, val_interval=10, vis_interval=5)
     assert [hook.type for hook in cfg.custom_hooks] == ['BEVSegVisualizationHook']
     assert cfg.custom_hooks[0].interval == 5
 
 
 def test_bad_schedule_is_refused(data_root: str) -> None:
     with pytest.raises(ValueError, match='1 <= val_interval <= max_iters'):
-        quickstart_config.derive_config(SEMI_CONFIG, data_root, max_iters=10, val_interval=20, vis_interval=1)
+        derive_short_run_config(SEMI_CONFIG, data_root, max_iters=10, val_interval=20, vis_interval=1)
 
 
 def test_a_constant_decay_mean_teacher_hook_is_scaled_the_same_way() -> None:
     hook = dict(type='mmdet.MeanTeacherHook', momentum=0.01)
-    quickstart_config.scale_ema_horizon(hook, 10.0)
+    scale_ema_horizon(hook, 10.0)
     assert hook['momentum'] == pytest.approx(1 - 0.99**10)
     other = dict(type='BEVSegVisualizationHook', interval=3)
-    quickstart_config.scale_ema_horizon(other, 10.0)
+    scale_ema_horizon(other, 10.0)
     assert other == dict(type='BEVSegVisualizationHook', interval=3)

@@ -1,14 +1,15 @@
 """Derive a config from another: another data root, a shorter schedule, a subset of a split.
 
-Shared by the quickstart (``tools/misc/quickstart_config.py``) and the protocol runner
-(``tools/experiments/compare.py``): both train the project's configs on another world or for fewer
-iterations, and the derived config must keep every ratio of the original schedule (lr step, EMA horizon).
+Shared by the quickstart (``tools/quickstart.py``), the protocol runner (``tools/experiments/compare.py``)
+and the tests that train: all train the project's configs on another world or for fewer iterations, and
+the derived config must keep every ratio of the original schedule (lr step, EMA horizon).
 """
+import copy
 import json
 import os.path as osp
-from typing import Any
+from typing import Any, Optional
 
-from mmengine.config import Config
+from mmengine.config import Config, ConfigDict
 
 
 def replace_data_roots(node: Any, data_root: str) -> int:
@@ -83,3 +84,67 @@ def evenly_spaced_subset(dataset_cfg: dict, num_samples: int) -> None:
         raise ValueError(f'info file {path!r} has no samples')
     count = min(num_samples, total)
     dataset_cfg['indices'] = sorted({int(round(i * (total - 1) / max(count - 1, 1))) for i in range(count)})
+
+
+def derive_short_run_config(base: str, data_root: str, max_iters: int, val_interval: int, vis_interval: int = 10,
+                            num_workers: Optional[int] = None, val_samples: Optional[int] = None,
+                            test_samples: Optional[int] = None, cfg_options: Optional[dict] = None) -> Config:
+    """A config file's short run on another world, as the quickstart trains it.
+
+    - ``cfg_options`` merged first (dotted keys, as ``--cfg-options``);
+    - every ``data_root`` of the three dataloaders (``ConcatDataset`` children included) -> ``data_root``;
+    - the schedule shortened (:func:`shorten_schedule`: LR milestones, ends and the EMA horizon scale);
+    - a checkpoint every validation and the last one, logging at most every ``val_interval / 2``
+      iterations, validation metrics logged at their iteration;
+    - a ``BEVSegVisualizationHook`` (unless the config has one) drawing every ``vis_interval`` val batches;
+    - optionally the dataloader worker count, and subsets of ``val_samples`` validation and
+      ``test_samples`` test images spread evenly over the split (:func:`evenly_spaced_subset`; every
+      validation image costs a forward pass per evaluated model at each validation).
+
+    Args:
+        base: Config file to derive from.
+        data_root: Dataset root of every dataloader (a trailing ``/`` is added).
+        max_iters: Training iterations, at least 1.
+        val_interval: Validation (and checkpoint) every this many iterations, in ``[1, max_iters]``.
+        vis_interval: The added visualization hook draws every this many validation batches.
+        num_workers: Workers of every dataloader; ``None`` keeps the config's.
+        val_samples: Validation images during training; ``None`` or 0: the whole split.
+        test_samples: Images of the final evaluation; ``None`` or 0: the whole split.
+        cfg_options: Overrides applied before the derivation.
+
+    Returns:
+        The derived config.
+
+    Raises:
+        ValueError: a bad schedule, a dataloader without ``data_root``, or a subset's missing info file.
+    """
+    if max_iters < 1 or not 1 <= val_interval <= max_iters:
+        raise ValueError(f'need max_iters >= 1 and 1 <= val_interval <= max_iters, got {max_iters}, {val_interval}')
+    cfg = Config.fromfile(base)
+    if cfg_options:
+        cfg.merge_from_dict(cfg_options)
+    data_root = data_root.rstrip('/') + '/'
+    for key in ('train_dataloader', 'val_dataloader', 'test_dataloader'):
+        if key in cfg and replace_data_roots(cfg[key], data_root) == 0:
+            raise ValueError(f'{base}: {key} has no data_root to point at {data_root}')
+        if num_workers is not None and key in cfg:
+            cfg[key].num_workers = num_workers
+            cfg[key].persistent_workers = num_workers > 0
+    # The two loaders may be one object in the parsed config (``test_dataloader = val_dataloader``).
+    cfg.test_dataloader = copy.deepcopy(cfg.test_dataloader)
+    for key, num_samples in (('val_dataloader', val_samples), ('test_dataloader', test_samples)):
+        if num_samples:
+            evenly_spaced_subset(cfg[key].dataset, num_samples)
+    shorten_schedule(cfg, max_iters, val_interval)
+    hooks = cfg.setdefault('default_hooks', ConfigDict())
+    hooks.setdefault('checkpoint', ConfigDict(type='CheckpointHook')).update(
+        by_epoch=False, interval=val_interval, save_last=True, max_keep_ckpts=1)
+    logger = hooks.setdefault('logger', ConfigDict(type='LoggerHook'))
+    logger.update(interval=max(1, min(logger.get('interval', 50), val_interval // 2)), log_metric_by_epoch=False)
+    cfg.setdefault('log_processor', ConfigDict(type='LogProcessor')).update(by_epoch=False,
+                                                                            window_size=logger.interval)
+    custom_hooks = list(cfg.get('custom_hooks') or [])
+    if not any(hook.get('type') == 'BEVSegVisualizationHook' for hook in custom_hooks):
+        custom_hooks.append(dict(type='BEVSegVisualizationHook', draw=True, interval=vis_interval))
+    cfg.custom_hooks = custom_hooks
+    return cfg
