@@ -1,18 +1,16 @@
 """Cross pseudo supervision (CPS) for BEV segmentation: two networks trained on each other's hard labels."""
 from contextlib import contextmanager
-from typing import Dict, Iterator, List, Optional, Union
+from typing import Dict, Iterator, List, Optional
 
 import torch
 from mmdet3d.registry import MODELS
 from mmdet3d.structures import Det3DDataSample
-from mmengine.model import BaseModel
 
-from ...engine import NonFiniteLossGuardMixin
 from .bev_segmentor import BEVSegmentor
-from .semi_bev_segmentor import SemiBEVSegmentor
+from .mixed_batch import split_batch, supervised_losses
+from .two_network_segmentor import TwoNetworkSegmentor
 
 SampleList = List[Det3DDataSample]
-_NETWORKS = ('network_1', 'network_2')
 
 
 @contextmanager
@@ -30,7 +28,7 @@ def forked_random_stream(seed: int, device: torch.device) -> Iterator[None]:
 
 
 @MODELS.register_module()
-class CPSSegmentor(NonFiniteLossGuardMixin, BaseModel):
+class CPSSegmentor(TwoNetworkSegmentor):
     """Two ``BEVSegmentor`` s of one config, independently initialised (Chen et al., CVPR 2021).
 
     One training step on a batch mixing labeled and unlabeled samples (metainfo ``is_labeled``): both
@@ -50,7 +48,8 @@ class CPSSegmentor(NonFiniteLossGuardMixin, BaseModel):
     trained the same way, so neither is expected to be better.
 
     A supervised ``BEVSegmentor`` checkpoint is refused with a clear error rather than copied into both
-    networks: identical networks would give CPS nothing to exchange.
+    networks (unlike :class:`TwoNetworkSegmentor`'s warm start): identical networks would give CPS nothing
+    to exchange.
 
     Args:
         segmentor: ``BEVSegmentor`` config, built twice.
@@ -61,17 +60,15 @@ class CPSSegmentor(NonFiniteLossGuardMixin, BaseModel):
         init_cfg: mmengine initialisation config.
     """
 
+    network_names = ('network_1', 'network_2')
+
     def __init__(self, segmentor: dict,
                  pseudo_label_loss: dict = dict(type='BEVPseudoLabelLoss', threshold=0.5, criterion='bce',
                                                 loss_weight=1e-3),
                  semi_train_cfg: Optional[dict] = None, semi_test_cfg: Optional[dict] = None,
                  data_preprocessor: Optional[dict] = None, init_cfg: Optional[dict] = None) -> None:
-        super().__init__(data_preprocessor=data_preprocessor, init_cfg=init_cfg)
-        self.semi_train_cfg = {**dict(sup_weight=1.0), **(semi_train_cfg or {})}
-        self.semi_test_cfg = {**dict(predict_on='network_1'), **(semi_test_cfg or {})}
-        if self.semi_test_cfg['predict_on'] not in _NETWORKS:
-            raise ValueError(f"CPSSegmentor: semi_test_cfg.predict_on must be 'network_1' or 'network_2', got "
-                             f"{self.semi_test_cfg['predict_on']!r}")
+        super().__init__(semi_train_cfg=semi_train_cfg, semi_test_cfg=semi_test_cfg,
+                         data_preprocessor=data_preprocessor, init_cfg=init_cfg)
         self.network_1: BEVSegmentor = MODELS.build(segmentor)
         self.network_2_seed = (torch.initial_seed() + 1) % 2**63
         with forked_random_stream(self.network_2_seed, torch.device('cpu')):
@@ -85,25 +82,10 @@ class CPSSegmentor(NonFiniteLossGuardMixin, BaseModel):
         with forked_random_stream(self.network_2_seed + 1, device):
             self.network_2.init_weights()
 
-    def network(self, name: str) -> BEVSegmentor:
-        """``network_1`` or ``network_2``."""
-        if name not in _NETWORKS:
-            raise ValueError(f"CPSSegmentor: network must be 'network_1' or 'network_2', got {name!r}")
-        return getattr(self, name)
-
-    def forward(self, inputs: Dict[str, torch.Tensor], data_samples: Optional[SampleList] = None,
-                mode: str = 'tensor') -> Union[Dict[str, torch.Tensor], SampleList, torch.Tensor]:
-        """mmengine entry point: ``'loss'``, ``'predict'`` (on ``semi_test_cfg.predict_on``) or ``'tensor'``."""
-        if mode == 'loss':
-            return self.loss(inputs, data_samples)
-        if mode in ('predict', 'tensor'):
-            return self.network(self.semi_test_cfg['predict_on'])(inputs, data_samples, mode=mode)
-        raise ValueError(f'CPSSegmentor: invalid mode {mode!r}, expected loss, predict or tensor')
-
     def loss(self, inputs: Dict[str, torch.Tensor], data_samples: SampleList) -> Dict[str, torch.Tensor]:
         """Loss dict of a mixed batch: ``sup_1_*``, ``sup_2_*``, ``loss_cps_1``, ``loss_cps_2``."""
         imgs = inputs['imgs']
-        labeled, unlabeled = SemiBEVSegmentor.split_batch(data_samples)
+        labeled, unlabeled = split_batch(data_samples)
         cam2img, img_shape = BEVSegmentor.camera_inputs(data_samples, imgs.device)
         order = labeled + unlabeled
         num_labeled = len(labeled)
@@ -112,26 +94,19 @@ class CPSSegmentor(NonFiniteLossGuardMixin, BaseModel):
 
         losses = {}
         if labeled:
-            labels, valid = BEVSegmentor.ground_truth([data_samples[i] for i in labeled])
-            labels, valid = labels.to(imgs.device), valid.to(imgs.device)
+            labeled_samples = [data_samples[i] for i in labeled]
             for index, (network, network_logits) in enumerate(zip((self.network_1, self.network_2), logits), 1):
-                head_losses = network.head.loss(network_logits[:num_labeled], labels, valid)
-                losses.update({f'sup_{index}_{name}': value * self.semi_train_cfg['sup_weight']
-                               for name, value in head_losses.items()})
+                losses.update(supervised_losses(network.head, network_logits[:num_labeled], labeled_samples,
+                                                self.semi_train_cfg['sup_weight'], prefix=f'sup_{index}_'))
         if unlabeled:
             probs = [network_logits[num_labeled:].detach().sigmoid() for network_logits in logits]
             losses['loss_cps_1'] = self.pseudo_label_loss(logits[0][num_labeled:], probs[1])
             losses['loss_cps_2'] = self.pseudo_label_loss(logits[1][num_labeled:], probs[0])
         return losses
 
-    def _load_from_state_dict(self, state_dict: dict, prefix: str, local_metadata: dict, strict: bool,
-                              missing_keys: List[str], unexpected_keys: List[str], error_msgs: List[str]) -> None:
+    def _load_single_network(self, state_dict: dict, prefix: str, keys: List[str]) -> None:
         """Refuse a single-network checkpoint (keys under ``prefix`` without ``network_1.`` / ``network_2.``)."""
-        own = [key[len(prefix):] for key in state_dict if key.startswith(prefix)]
-        if own and not any(key.startswith(f'{name}.') for key in own for name in _NETWORKS):
-            raise ValueError(f'CPSSegmentor: the checkpoint holds one network (e.g. key {own[0]!r}, no '
-                             "'network_1.' / 'network_2.' prefix); CPS trains two independently initialised "
-                             'networks, so it does not warm-start both from the same weights. Train CPS without '
-                             'load_from, or load a CPSSegmentor checkpoint')
-        super()._load_from_state_dict(state_dict, prefix, local_metadata, strict, missing_keys, unexpected_keys,
-                                      error_msgs)
+        raise ValueError(f'CPSSegmentor: the checkpoint holds one network (e.g. key {keys[0][len(prefix):]!r}, no '
+                         "'network_1.' / 'network_2.' prefix); CPS trains two independently initialised "
+                         'networks, so it does not warm-start both from the same weights. Train CPS without '
+                         'load_from, or load a CPSSegmentor checkpoint')

@@ -1,7 +1,7 @@
 """Perturbed views of an unlabeled batch: build a chain of perturbations, apply it, align BEV maps to it.
 
-Shared by the single-network semi-supervised segmentors (Pi-Model, UniMatch); ``SemiBEVSegmentor`` does
-the same for its student view.
+Shared by the semi-supervised segmentors that perturb their inputs (Mean Teacher's student view, Pi-Model,
+UniMatch's strong views).
 """
 from typing import Sequence, Tuple
 

@@ -6,8 +6,8 @@ from mmdet3d.registry import MODELS
 from mmdet3d.structures import Det3DDataSample
 
 from .bev_segmentor import BEVSegmentor
+from .mixed_batch import split_batch, supervised_losses
 from .perturbation_views import align_to_view, build_perturbations, perturb
-from .semi_bev_segmentor import SemiBEVSegmentor
 
 SampleList = List[Det3DDataSample]
 
@@ -29,22 +29,25 @@ class PiModelSegmentor(BEVSegmentor):
             As :class:`BEVSegmentor`.
         consistency_loss: Loss on probabilities (``mmdet.MSELoss``, the paper's weight 5e-3).
         perturbations: Perturbations that make the second view, applied in order.
+        semi_train_cfg: ``sup_weight`` (1.0) scales the supervised losses.
     """
 
     def __init__(self, backbone: dict, neck: dict, view_transformer: dict, decoder: dict, head: dict,
                  consistency_loss: dict = dict(type='mmdet.MSELoss', loss_weight=5e-3),
                  perturbations: Sequence[dict] = (dict(type='HorizontalFlipPerturbation'), ),
-                 data_preprocessor: Optional[dict] = None, test_cfg: Optional[dict] = None,
-                 channels_last: bool = False, init_cfg: Optional[dict] = None) -> None:
+                 semi_train_cfg: Optional[dict] = None, data_preprocessor: Optional[dict] = None,
+                 test_cfg: Optional[dict] = None, channels_last: bool = False,
+                 init_cfg: Optional[dict] = None) -> None:
         super().__init__(backbone, neck, view_transformer, decoder, head, data_preprocessor=data_preprocessor,
                          test_cfg=test_cfg, channels_last=channels_last, init_cfg=init_cfg)
+        self.semi_train_cfg = {**dict(sup_weight=1.0), **(semi_train_cfg or {})}
         self.consistency_loss = MODELS.build(consistency_loss)
         self.perturbations = build_perturbations(perturbations, 'PiModelSegmentor')
 
     def loss(self, inputs: Dict[str, torch.Tensor], data_samples: SampleList) -> Dict[str, torch.Tensor]:
         """Loss dict of a mixed batch: ``sup_<head loss>`` and ``loss_seg_consistency``."""
         imgs = inputs['imgs']
-        labeled, unlabeled = SemiBEVSegmentor.split_batch(data_samples)
+        labeled, unlabeled = split_batch(data_samples)
         cam2img, img_shape = self.camera_inputs(data_samples, imgs.device)
         order = labeled + unlabeled
         batch_imgs, batch_cam2img = [imgs[order]], [cam2img[order]]
@@ -58,9 +61,8 @@ class PiModelSegmentor(BEVSegmentor):
 
         losses = {}
         if labeled:
-            labels, valid = self.ground_truth([data_samples[i] for i in labeled])
-            head_losses = self.head.loss(logits[:num_labeled], labels.to(logits.device), valid.to(logits.device))
-            losses.update({f'sup_{name}': value for name, value in head_losses.items()})
+            losses.update(supervised_losses(self.head, logits[:num_labeled], [data_samples[i] for i in labeled],
+                                            self.semi_train_cfg['sup_weight']))
         if unlabeled:
             plain_probs = logits[num_labeled:num_labeled + num_unlabeled].sigmoid()
             view_probs = logits[num_labeled + num_unlabeled:].sigmoid()

@@ -1,22 +1,22 @@
 """Mean Teacher for BEV segmentation with segmentation and BEV-feature consistency (Semi-BEVseg)."""
-from typing import Dict, List, Optional, Sequence, Tuple, Union
+from functools import partial
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import torch
 from mmdet3d.registry import MODELS
 from mmdet3d.structures import Det3DDataSample
-from mmengine.model import BaseModel
 from torch import nn
 
-from ...engine import NonFiniteLossGuardMixin
-from ..perturbations import BasePerturbation
 from .bev_segmentor import BEVSegmentor
+from .mixed_batch import split_batch, supervised_losses
+from .perturbation_views import align_to_view, build_perturbations, perturb
+from .two_network_segmentor import TwoNetworkSegmentor
 
 SampleList = List[Det3DDataSample]
-_BRANCHES = ('teacher', 'student')
 
 
 @MODELS.register_module()
-class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
+class SemiBEVSegmentor(TwoNetworkSegmentor):
     """A student trained by gradient descent and a teacher that is its EMA, both ``BEVSegmentor`` s.
 
     One training step on a batch mixing labeled and unlabeled samples (metainfo ``is_labeled``):
@@ -32,7 +32,8 @@ class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
     The student runs once over labeled and perturbed unlabeled images together. The teacher is updated
     outside the model by ``mmdet.MeanTeacherHook`` and both are evaluated by ``mmdet.TeacherStudentValLoop``
     (attributes ``teacher``, ``student``, ``semi_train_cfg``, ``semi_test_cfg``). A supervised
-    ``BEVSegmentor`` checkpoint (keys without a ``teacher.`` / ``student.`` prefix) loads into both.
+    ``BEVSegmentor`` checkpoint (keys without a ``teacher.`` / ``student.`` prefix) loads into both
+    (:class:`TwoNetworkSegmentor`'s warm start).
 
     Args:
         segmentor: ``BEVSegmentor`` config, built twice.
@@ -54,6 +55,8 @@ class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
         init_cfg: mmengine initialisation config.
     """
 
+    network_names = ('teacher', 'student')
+
     def __init__(self, segmentor: dict,
                  seg_consistency_loss: Optional[dict] = dict(type='mmdet.MSELoss', loss_weight=2e-3),
                  feature_consistency_loss: Optional[dict] = dict(type='mmdet.MSELoss', loss_weight=2e-4),
@@ -61,21 +64,14 @@ class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
                  bev_augmentation: Optional[dict] = None, semi_train_cfg: Optional[dict] = None,
                  semi_test_cfg: Optional[dict] = None, data_preprocessor: Optional[dict] = None,
                  init_cfg: Optional[dict] = None) -> None:
-        super().__init__(data_preprocessor=data_preprocessor, init_cfg=init_cfg)
+        super().__init__(semi_train_cfg={**dict(freeze_teacher=True), **(semi_train_cfg or {})},
+                         semi_test_cfg=semi_test_cfg, data_preprocessor=data_preprocessor, init_cfg=init_cfg)
         self.student: BEVSegmentor = MODELS.build(segmentor)
         self.teacher: BEVSegmentor = MODELS.build(segmentor)
-        self.semi_train_cfg = {**dict(sup_weight=1.0, freeze_teacher=True), **(semi_train_cfg or {})}
-        self.semi_test_cfg = {**dict(predict_on='teacher'), **(semi_test_cfg or {})}
-        if self.semi_test_cfg['predict_on'] not in _BRANCHES:
-            raise ValueError(f"semi_test_cfg.predict_on must be 'teacher' or 'student', got "
-                             f"{self.semi_test_cfg['predict_on']!r}")
         self.seg_consistency_loss = self._build_optional_loss(seg_consistency_loss)
         self.feature_consistency_loss = self._build_optional_loss(feature_consistency_loss)
-        self.perturbations = nn.ModuleList([MODELS.build(cfg) for cfg in perturbations])
+        self.perturbations = build_perturbations(perturbations, 'SemiBEVSegmentor')
         for perturbation in self.perturbations:
-            if not isinstance(perturbation, BasePerturbation):
-                raise TypeError(f'SemiBEVSegmentor.perturbations must be BasePerturbation subclasses, got '
-                                f'{type(perturbation).__name__}')
             self._check_normalisation(perturbation)
         self.bev_augmentation = None if bev_augmentation is None else MODELS.build(bev_augmentation)
         if self.semi_train_cfg['freeze_teacher']:
@@ -106,39 +102,12 @@ class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
             self.teacher.eval()
         return self
 
-    # ---------------------------------------------------------------------------------------------- modes
-    def forward(self, inputs: Dict[str, torch.Tensor], data_samples: Optional[SampleList] = None,
-                mode: str = 'tensor') -> Union[Dict[str, torch.Tensor], SampleList, torch.Tensor]:
-        """mmengine entry point: ``'loss'``, ``'predict'`` (on ``semi_test_cfg.predict_on``) or ``'tensor'``."""
-        if mode == 'loss':
-            return self.loss(inputs, data_samples)
-        if mode in ('predict', 'tensor'):
-            return self.branch(self.semi_test_cfg['predict_on'])(inputs, data_samples, mode=mode)
-        raise ValueError(f'SemiBEVSegmentor: invalid mode {mode!r}, expected loss, predict or tensor')
-
-    def branch(self, name: str) -> BEVSegmentor:
-        """The teacher or the student."""
-        if name not in _BRANCHES:
-            raise ValueError(f"SemiBEVSegmentor: branch must be 'teacher' or 'student', got {name!r}")
-        return getattr(self, name)
-
     @property
     def uses_consistency(self) -> bool:
         """Whether unlabeled samples contribute to the loss."""
         return self.seg_consistency_loss is not None or self.feature_consistency_loss is not None
 
     # ----------------------------------------------------------------------------------------- training
-    @staticmethod
-    def split_batch(data_samples: SampleList) -> Tuple[List[int], List[int]]:
-        """Indices of the labeled and the unlabeled samples (metainfo ``is_labeled``)."""
-        labeled, unlabeled = [], []
-        for index, sample in enumerate(data_samples):
-            if 'is_labeled' not in sample.metainfo:
-                raise ValueError(f'data sample {index} ({sample.metainfo.get("img_path", "?")}) has no metainfo '
-                                 "'is_labeled'; PackBEVSegInputs must pack it")
-            (labeled if sample.metainfo['is_labeled'] else unlabeled).append(index)
-        return labeled, unlabeled
-
     @torch.no_grad()
     def teacher_targets(self, imgs: torch.Tensor, cam2img: torch.Tensor,
                         img_shape: Tuple[int, int]) -> Dict[str, torch.Tensor]:
@@ -157,21 +126,12 @@ class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
         targets = dict(bev_feature=bev_feature)
         if self.seg_consistency_loss is not None:
             targets['probs'] = self.teacher.decode_bev(bev_feature).sigmoid()
-        for perturbation in self.perturbations:
-            targets = {key: perturbation.align_to_student(value) for key, value in targets.items()}
-        return targets
-
-    def student_view(self, imgs: torch.Tensor, cam2img: torch.Tensor,
-                     img_shape: Tuple[int, int]) -> Tuple[torch.Tensor, torch.Tensor]:
-        """Apply the perturbations in order (new tensors; the teacher's inputs stay as they are)."""
-        for perturbation in self.perturbations:
-            imgs, cam2img = perturbation(imgs, cam2img, img_shape)
-        return imgs, cam2img
+        return {key: align_to_view(self.perturbations, value) for key, value in targets.items()}
 
     def loss(self, inputs: Dict[str, torch.Tensor], data_samples: SampleList) -> Dict[str, torch.Tensor]:
         """Loss dict of a mixed batch: ``sup_*``, ``loss_seg_consistency``, ``loss_feature_consistency``."""
         imgs = inputs['imgs']
-        labeled, unlabeled = self.split_batch(data_samples)
+        labeled, unlabeled = split_batch(data_samples)
         if not self.uses_consistency:
             unlabeled = []
         if not labeled and not unlabeled:
@@ -181,7 +141,8 @@ class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
         student_imgs, student_cam2img = [imgs[labeled]], [cam2img[labeled]]
         if unlabeled:
             targets = self.teacher_targets(imgs[unlabeled], cam2img[unlabeled], img_shape)
-            view_imgs, view_cam2img = self.student_view(imgs[unlabeled], cam2img[unlabeled], img_shape)
+            # New tensors: the teacher's inputs stay as they are.
+            view_imgs, view_cam2img = perturb(self.perturbations, imgs[unlabeled], cam2img[unlabeled], img_shape)
             student_imgs.append(view_imgs)
             student_cam2img.append(view_cam2img)
         bev_feature = self.student.extract_bev_feature(torch.cat(student_imgs), torch.cat(student_cam2img),
@@ -196,8 +157,11 @@ class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
 
         losses = {}
         if labeled:
-            losses.update(self._supervised_losses(logits[:num_labeled], [data_samples[i] for i in labeled],
-                                                  None if matrices is None else matrices[:num_labeled]))
+            warp_labels = None if matrices is None else \
+                partial(self.bev_augmentation.warp_labels, matrices=matrices[:num_labeled])
+            losses.update(supervised_losses(self.student.head, logits[:num_labeled],
+                                            [data_samples[i] for i in labeled], self.semi_train_cfg['sup_weight'],
+                                            warp_labels=warp_labels))
         if unlabeled:
             consistency = self._consistency_losses(bev_feature[num_labeled:], logits[num_labeled:], targets,
                                                    None if matrices is None else matrices[num_labeled:])
@@ -226,16 +190,6 @@ class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
             scaled[name] = value * (weight * reference / value.detach().clamp(min=1e-12))
         return scaled
 
-    def _supervised_losses(self, logits: torch.Tensor, data_samples: SampleList,
-                           matrices: Optional[torch.Tensor]) -> Dict[str, torch.Tensor]:
-        labels, valid = BEVSegmentor.ground_truth(data_samples)
-        labels, valid = labels.to(logits.device), valid.to(logits.device)
-        if matrices is not None:
-            labels, valid = self.bev_augmentation.warp_labels(labels, valid, matrices)
-        losses = self.student.head.loss(logits, labels, valid)
-        weight = self.semi_train_cfg['sup_weight']
-        return {f'sup_{name}': value * weight for name, value in losses.items()}
-
     def _consistency_losses(self, student_feature: torch.Tensor, student_logits: torch.Tensor,
                             targets: Dict[str, torch.Tensor],
                             matrices: Optional[torch.Tensor]) -> Dict[str, torch.Tensor]:
@@ -256,19 +210,3 @@ class SemiBEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
                     student_probs, target, weight=weight,
                     avg_factor=weight.sum().clamp(min=1) * student_probs.shape[1])
         return losses
-
-    # ------------------------------------------------------------------------------------- checkpoints
-    def _load_from_state_dict(self, state_dict: dict, prefix: str, local_metadata: dict, strict: bool,
-                              missing_keys: List[str], unexpected_keys: List[str], error_msgs: List[str]) -> None:
-        """Let a supervised ``BEVSegmentor`` checkpoint warm-start both teacher and student.
-
-        Keys under ``prefix`` that start with neither ``teacher.`` nor ``student.`` are copied to both.
-        """
-        own = [key for key in state_dict if key.startswith(prefix)]
-        if own and not any(key[len(prefix):].startswith(f'{branch}.') for key in own for branch in _BRANCHES):
-            for key in own:
-                value = state_dict.pop(key)
-                for branch in _BRANCHES:
-                    state_dict[f'{prefix}{branch}.{key[len(prefix):]}'] = value
-        super()._load_from_state_dict(state_dict, prefix, local_metadata, strict, missing_keys,
-                                      unexpected_keys, error_msgs)

@@ -6,13 +6,9 @@ from mmdet3d.registry import MODELS
 from mmdet3d.structures import Det3DDataSample
 from torch import nn
 
-# The strong-view perturbations register on import (models/perturbations/__init__ does not list them yet).
-from ..perturbations.gaussian_blur_perturbation import GaussianBlurPerturbation  # noqa: F401
-from ..perturbations.random_erasing_perturbation import RandomErasingPerturbation  # noqa: F401
-from ..perturbations.random_grayscale_perturbation import RandomGrayscalePerturbation  # noqa: F401
 from .bev_segmentor import BEVSegmentor
+from .mixed_batch import split_batch, supervised_losses
 from .perturbation_views import align_to_view, build_perturbations, perturb
-from .semi_bev_segmentor import SemiBEVSegmentor
 
 SampleList = List[Det3DDataSample]
 
@@ -57,6 +53,7 @@ class UniMatchSegmentor(BEVSegmentor):
         strong_perturbations: Perturbation chain drawn twice per step for the two strong views.
         feature_dropout: Channel dropout probability of the feature-perturbation stream.
         stream_weights: Weights of strong view 1, strong view 2 and the feature stream.
+        semi_train_cfg: ``sup_weight`` (1.0) scales the supervised losses.
     """
 
     def __init__(self, backbone: dict, neck: dict, view_transformer: dict, decoder: dict, head: dict,
@@ -64,10 +61,12 @@ class UniMatchSegmentor(BEVSegmentor):
                                                 criterion='bce', loss_weight=1e-3),
                  strong_perturbations: Sequence[dict] = UNIMATCH_STRONG_PERTURBATIONS,
                  feature_dropout: float = 0.5, stream_weights: Sequence[float] = (0.25, 0.25, 0.5),
-                 data_preprocessor: Optional[dict] = None, test_cfg: Optional[dict] = None,
-                 channels_last: bool = False, init_cfg: Optional[dict] = None) -> None:
+                 semi_train_cfg: Optional[dict] = None, data_preprocessor: Optional[dict] = None,
+                 test_cfg: Optional[dict] = None, channels_last: bool = False,
+                 init_cfg: Optional[dict] = None) -> None:
         super().__init__(backbone, neck, view_transformer, decoder, head, data_preprocessor=data_preprocessor,
                          test_cfg=test_cfg, channels_last=channels_last, init_cfg=init_cfg)
+        self.semi_train_cfg = {**dict(sup_weight=1.0), **(semi_train_cfg or {})}
         if not 0.0 <= feature_dropout < 1.0:
             raise ValueError(f'UniMatchSegmentor.feature_dropout must lie in [0, 1), got {feature_dropout}')
         if len(stream_weights) != 3 or any(weight < 0 for weight in stream_weights):
@@ -81,7 +80,7 @@ class UniMatchSegmentor(BEVSegmentor):
     def loss(self, inputs: Dict[str, torch.Tensor], data_samples: SampleList) -> Dict[str, torch.Tensor]:
         """Loss dict of a mixed batch (see the class docstring for the keys)."""
         imgs = inputs['imgs']
-        labeled, unlabeled = SemiBEVSegmentor.split_batch(data_samples)
+        labeled, unlabeled = split_batch(data_samples)
         cam2img, img_shape = self.camera_inputs(data_samples, imgs.device)
         order = labeled + unlabeled
         batch_imgs, batch_cam2img = [imgs[order]], [cam2img[order]]
@@ -98,9 +97,8 @@ class UniMatchSegmentor(BEVSegmentor):
 
         losses = {}
         if labeled:
-            labels, valid = self.ground_truth([data_samples[i] for i in labeled])
-            head_losses = self.head.loss(logits[:num_labeled], labels.to(logits.device), valid.to(logits.device))
-            losses.update({f'sup_{name}': value for name, value in head_losses.items()})
+            losses.update(supervised_losses(self.head, logits[:num_labeled], [data_samples[i] for i in labeled],
+                                            self.semi_train_cfg['sup_weight']))
         if unlabeled:
             streams = logits[num_labeled:].split(num_unlabeled)  # weak, strong 1, strong 2, feature-perturbed
             weak_probs = streams[0].detach().sigmoid()
