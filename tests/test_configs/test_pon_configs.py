@@ -8,7 +8,7 @@ from mmengine.config import Config
 
 import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
 
-CONFIG_DIR = Path(__file__).resolve().parents[3] / 'configs' / 'pon'
+CONFIG_DIR = Path(__file__).resolve().parents[2] / 'configs' / 'pon'
 RATIOS = ('0.025', '0.05', '0.1', '0.2', '0.4', '0.5')
 
 

@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 from mmengine.config import Config
 
-REPO_ROOT = Path(__file__).resolve().parents[3]
+REPO_ROOT = Path(__file__).resolve().parents[2]
 METHODS = ('mean-teacher', 'pi-model', 'cps', 'unimatch')
 RATIOS = ('0.05', '0.1', '0.2', '0.4')
 # The paper's consistency weights.
