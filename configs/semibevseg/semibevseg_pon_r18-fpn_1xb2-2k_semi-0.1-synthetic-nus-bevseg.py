@@ -12,8 +12,8 @@ data_root = 'data/synthetic-nuscenes/'
 batch_size = 4
 input_size = (400, 300)
 
-train_pipeline = _base_.train_pipeline
-train_pipeline[2].scale = input_size
+resize = dict(_base_.resize, scale=input_size)
+train_pipeline = [_base_.load_image, _base_.load_label, _base_.conjoint_rotation, resize, _base_.pack_inputs]
 test_pipeline = [
     dict(type='LoadBEVImage'),
     dict(type='LoadBEVLabel', bev_grid=_base_.bev_grid),

@@ -4,10 +4,8 @@
 # |alpha| <= 35 deg) on labeled and unlabeled images. Every batch is half labeled, half unlabeled
 # ("8xb4": 8 GPUs x (4 labeled + 4 unlabeled) images); the teacher is evaluated (the student too).
 # Warm start from a supervised checkpoint: --cfg-options load_from=work_dirs/<sup-only run>/iter_N.pth.
-# alpha_max: the sweep at 20 % is ablations/semibevseg-alpha{15,25,45,55}_..._semi-0.2 (entries picked by
-# type); on the command line ConjointRotation is element 3 of both datasets' pipeline, e.g. for 25 deg
-#     --cfg-options train_dataloader.dataset.datasets.0.pipeline.3.alpha_max=25 \
-#                   train_dataloader.dataset.datasets.1.pipeline.3.alpha_max=25
+# alpha_max: the sweep at 20 % is ablations/semibevseg-alpha{15,25,45,55}_..._semi-0.2; another value is a
+# child config like those (conjoint_rotation = dict(_base_.conjoint_rotation, alpha_max=...), recomposed).
 _base_ = [
     '../_base_/models/pon_r50-fpn.py', '../_base_/datasets/nus-bevseg.py',
     '../_base_/schedules/semi-adam-lr1e-4_25e.py', '../_base_/default_runtime.py'
@@ -17,18 +15,29 @@ batch_size = 8  # per GPU: 4 labeled + 4 unlabeled (MultiSourceSampler, source_r
 input_size = _base_.input_size
 bev_grid = _base_.bev_grid
 
-# One pipeline for both subsets (LoadBEVLabel passes unlabeled samples through); the rotation is
-# recorded in the sample metainfo as its angle and homography.
-train_pipeline = [
-    dict(type='LoadBEVImage'),
-    dict(type='LoadBEVLabel', bev_grid=bev_grid),
-    dict(type='Resize3D', scale=input_size, keep_ratio=False),
-    dict(type='ConjointRotation', alpha_max=35.0, prob=0.5, border_mode='replicate', bev_grid=bev_grid),
-    dict(type='PackBEVSegInputs',
-         meta_keys=('cam2img', 'img_shape', 'ori_shape', 'img_path', 'sample_data_token', 'scene_name',
-                    'keyframe_index', 'is_labeled', 'camera', 'conjoint_rotation_angle',
-                    'conjoint_rotation_homography')),
-]
+# One pipeline for both subsets (LoadBEVLabel passes unlabeled samples through). The steps are named so that
+# a child changes one by name and recomposes train_pipeline in this order, e.g.
+#     conjoint_rotation = dict(_base_.conjoint_rotation, prob=0.0)
+#     train_pipeline = [_base_.load_image, _base_.load_label, conjoint_rotation, _base_.resize, _base_.pack_inputs]
+# Conjoint rotation runs before the resize, on the 1600 x 900 image with its own K, as in the paper and its
+# reference implementation; Resize3D then scales image and K, so the geometry is that of rotating after the
+# resize up to interpolation, with the bilinear warp done at full resolution. The cost, measured with
+# benchmarks/data_pipeline.py (CPU ms per labeled synthetic sample, one worker, every sample rotated): 25.1
+# before vs 11.0 after the resize at 256 x 144 (9.9 unrotated), 24.9 vs 12.8 at 400 x 300 (9.2), i.e. about
+# +7 ms per image on average at p 0.5, small against a training step.
+# The rotation is recorded in the sample metainfo as its angle and homography; the homography is in the
+# pixels of the image it warped (conjoint_rotation_img_shape), the 1600 x 900 one here.
+load_image = dict(type='LoadBEVImage')
+load_label = dict(type='LoadBEVLabel', bev_grid=bev_grid)
+conjoint_rotation = dict(type='ConjointRotation', alpha_max=35.0, prob=0.5, border_mode='replicate',
+                         bev_grid=bev_grid)
+resize = dict(type='Resize3D', scale=input_size, keep_ratio=False)
+pack_inputs = dict(
+    type='PackBEVSegInputs',
+    meta_keys=('cam2img', 'img_shape', 'ori_shape', 'img_path', 'sample_data_token', 'scene_name',
+               'keyframe_index', 'is_labeled', 'camera', 'conjoint_rotation_angle', 'conjoint_rotation_homography',
+               'conjoint_rotation_img_shape'))
+train_pipeline = [load_image, load_label, conjoint_rotation, resize, pack_inputs]
 labeled_dataset = dict(
     type='NuScenesBEVSegDataset',
     data_root=_base_.data_root,

@@ -75,6 +75,12 @@ def test_conjoint_rotation_where_the_method_has_it_and_the_same_one() -> None:
     assert configs['mean-teacher'].model.feature_consistency_loss is None
     assert configs['semibevseg'].model.feature_consistency_loss is not None
     assert rotation(configs['semibevseg-normalised']) == rotation(configs['semibevseg'])
+    # Before the resize, as in the method's config (the paper's order).
+    for name in ('semibevseg', 'sup-only-cr'):
+        dataset = configs[name].train_dataloader.dataset
+        pipeline = (dataset.datasets[0] if dataset.type == 'LabeledUnlabeledDataset' else dataset).pipeline
+        ((position, _), ) = rotation(configs[name])
+        assert pipeline[position + 1].type == 'Resize3D', name
 
 
 def test_the_normalised_method_is_semibevseg_with_consistency_relative_to_the_supervised_loss() -> None:

@@ -106,18 +106,30 @@ def test_the_method_is_what_the_paper_says() -> None:
     assert [p.type for p in model.perturbations] == ['HorizontalFlipPerturbation']
     assert model.bev_augmentation is None and model.semi_test_cfg.predict_on == 'teacher'
     for dataset in cfg.train_dataloader.dataset.datasets:
-        rotation = dataset.pipeline[3]
-        assert rotation.type == 'ConjointRotation'
+        rotation = step_of(dataset.pipeline, 'ConjointRotation')
         assert (rotation.alpha_max, rotation.prob, rotation.border_mode) == (35.0, 0.5, 'replicate')
-        # After the resize: the warp runs at the network input size, on the K of that size.
-        assert dataset.pipeline[2].type == 'Resize3D'
-        assert 'conjoint_rotation_homography' in dataset.pipeline[-1].meta_keys
+        # Before the resize, as in the paper: the warp runs on the 1600 x 900 image with its own K.
+        assert [step['type'] for step in dataset.pipeline] == [
+            'LoadBEVImage', 'LoadBEVLabel', 'ConjointRotation', 'Resize3D', 'PackBEVSegInputs']
+        pack = step_of(dataset.pipeline, 'PackBEVSegInputs')
+        assert {'conjoint_rotation_homography', 'conjoint_rotation_img_shape', 'img_shape'} <= set(pack.meta_keys)
 
 
-def test_alpha_max_is_one_cfg_option_per_dataset_away() -> None:
-    cfg = load_config(MAIN, {'train_dataloader.dataset.datasets.0.pipeline.3.alpha_max': 25,
-                             'train_dataloader.dataset.datasets.1.pipeline.3.alpha_max': 25})
-    assert [d.pipeline[3].alpha_max for d in cfg.train_dataloader.dataset.datasets] == [25, 25]
+@pytest.mark.parametrize('path', CONFIGS, ids=relative)
+def test_conjoint_rotation_runs_before_the_resize(path: str) -> None:
+    for dataset in load_config(path).train_dataloader.dataset.datasets:
+        types = [step['type'] for step in dataset.pipeline]
+        # Where an ablation replaces the rotation, its replacement takes the rotation's place.
+        augmentation = 'ConjointRotation' if 'ConjointRotation' in types else 'RandomApply'
+        assert types.index(augmentation) == types.index('Resize3D') - 1
+        assert types.count('Resize3D') == 1
+
+
+def test_a_child_changes_the_rotation_by_name_in_both_datasets() -> None:
+    cfg = ablation('alpha25', '0.2')
+    assert cfg.conjoint_rotation == dict(method('0.2').conjoint_rotation, alpha_max=25.0)
+    for dataset in cfg.train_dataloader.dataset.datasets:
+        assert step_of(dataset.pipeline, 'ConjointRotation') == cfg.conjoint_rotation
 
 
 def ablation(tag: str, ratio: str = '0.1'):
@@ -142,8 +154,7 @@ def test_component_ablation_rows_switch_exactly_their_components(tag, seg, featu
     assert (cfg.model.seg_consistency_loss is not None) == seg
     assert (cfg.model.feature_consistency_loss is not None) == feature
     for dataset in cfg.train_dataloader.dataset.datasets:
-        assert dataset.pipeline[3].type == 'ConjointRotation'
-        assert dataset.pipeline[3].prob == (0.5 if rotation else 0.0)
+        assert step_of(dataset.pipeline, 'ConjointRotation').prob == (0.5 if rotation else 0.0)
         assert f'-{ratio}.json' in dataset.ann_file
     # Everything else is the method at that ratio: its schedule, EMA hook and network.
     assert cfg.train_cfg == reference.train_cfg and cfg.param_scheduler == reference.param_scheduler
@@ -193,15 +204,17 @@ def test_comparison_rows_replace_only_their_part() -> None:
     main = load_config(MAIN)
     for tag, mode in (('border-zero', 'zero'), ('border-reflect', 'reflect')):
         for dataset in ablation(tag).train_dataloader.dataset.datasets:
-            assert dataset.pipeline[3].border_mode == mode and dataset.pipeline[3].prob == 0.5
+            rotation = step_of(dataset.pipeline, 'ConjointRotation')
+            assert rotation.border_mode == mode and rotation.prob == 0.5
     for tag, inner in (('aug-cutout', 'mmdet.CutOut'), ('aug-randomerasing', 'mmdet.RandomErasing')):
         for dataset in ablation(tag).train_dataloader.dataset.datasets:
-            assert dataset.pipeline[3].type == 'RandomApply' and dataset.pipeline[3].prob == 0.5
-            assert dataset.pipeline[3].transforms[0].type == inner
+            assert 'ConjointRotation' not in [step['type'] for step in dataset.pipeline]
+            replacement = step_of(dataset.pipeline, 'RandomApply')
+            assert replacement.prob == 0.5 and replacement.transforms[0].type == inner
     for tag, key in (('aug-bevrotate', 'rotate_range'), ('aug-bevflip', 'flip_prob')):
         cfg = ablation(tag)
         assert cfg.model.bev_augmentation.type == 'BEVSpaceAugmentation' and cfg.model.bev_augmentation[key] > 0
-        assert all(d.pipeline[3].prob == 0.0 for d in cfg.train_dataloader.dataset.datasets)
+        assert all(step_of(d.pipeline, 'ConjointRotation').prob == 0.0 for d in cfg.train_dataloader.dataset.datasets)
     assert [p.type for p in ablation('pert-colourjitter').model.perturbations] == ['ColourJitterPerturbation']
     assert [p.type for p in ablation('pert-flip-colourjitter').model.perturbations] == [
         'HorizontalFlipPerturbation', 'ColourJitterPerturbation']

@@ -25,11 +25,6 @@ train_pipeline = [
     dict(type='Resize3D', scale=input_size, keep_ratio=False),
     dict(type='PackBEVSegInputs'),
 ]
-unlabeled_pipeline = [
-    dict(type='LoadBEVImage', backend_args=backend_args),
-    dict(type='Resize3D', scale=input_size, keep_ratio=False),
-    dict(type='PackBEVSegInputs'),
-]
 test_pipeline = [
     dict(type='LoadBEVImage', backend_args=backend_args),
     dict(type='LoadBEVLabel', bev_grid=bev_grid, backend_args=backend_args),
@@ -50,7 +45,7 @@ unlabeled_dataset = dict(
     ann_file=unlabeled_ann_file,
     with_label=False,
     bev_grid=bev_grid,
-    pipeline=unlabeled_pipeline)
+    pipeline=train_pipeline)
 val_dataset = dict(
     type=dataset_type,
     data_root=data_root,

@@ -4,9 +4,8 @@
 # the paper plots this sweep (no numbers printed).
 _base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py']
 
-# ConjointRotation selected by type.
-train_pipeline = [dict(step, alpha_max=25.0) if step['type'] == 'ConjointRotation' else step
-                  for step in _base_.train_pipeline]
+conjoint_rotation = dict(_base_.conjoint_rotation, alpha_max=25.0)
+train_pipeline = [_base_.load_image, _base_.load_label, conjoint_rotation, _base_.resize, _base_.pack_inputs]
 labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
 unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
 train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))

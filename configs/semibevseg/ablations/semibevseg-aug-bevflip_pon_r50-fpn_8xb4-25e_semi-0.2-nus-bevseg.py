@@ -5,9 +5,9 @@
 _base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py']
 
 model = dict(bev_augmentation=dict(_delete_=True, type='BEVSpaceAugmentation', flip_prob=0.5))
-# ConjointRotation (selected by type) with prob 0 returns every sample untouched (no warp).
-train_pipeline = [dict(step, prob=0.0) if step['type'] == 'ConjointRotation' else step
-                  for step in _base_.train_pipeline]
+# ConjointRotation with prob 0 returns every sample untouched (no warp).
+conjoint_rotation = dict(_base_.conjoint_rotation, prob=0.0)
+train_pipeline = [_base_.load_image, _base_.load_label, conjoint_rotation, _base_.resize, _base_.pack_inputs]
 labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
 unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
 train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))

@@ -11,9 +11,8 @@ cutout = dict(
         dict(type='mmdet.CutOut', n_holes=(1, 5),
              cutout_ratio=[(0.05, 0.05), (0.1, 0.1), (0.15, 0.15), (0.2, 0.2)])
     ])
-# In place of ConjointRotation (selected by type).
-train_pipeline = [cutout if step['type'] == 'ConjointRotation' else step
-                  for step in _base_.train_pipeline]
+# In place of ConjointRotation.
+train_pipeline = [_base_.load_image, _base_.load_label, cutout, _base_.resize, _base_.pack_inputs]
 labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
 unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
 train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))

@@ -8,9 +8,8 @@ random_erasing = dict(
     type='RandomApply',
     prob=0.5,
     transforms=[dict(type='mmdet.RandomErasing', n_patches=(1, 5), ratio=(0, 0.2))])
-# In place of ConjointRotation (selected by type).
-train_pipeline = [random_erasing if step['type'] == 'ConjointRotation' else step
-                  for step in _base_.train_pipeline]
+# In place of ConjointRotation.
+train_pipeline = [_base_.load_image, _base_.load_label, random_erasing, _base_.resize, _base_.pack_inputs]
 labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
 unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
 train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))

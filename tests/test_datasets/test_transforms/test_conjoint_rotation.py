@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from projects.SemiBEVSeg.semibevseg.datasets.transforms.conjoint_rotation import (ConjointRotation,
+                                                                                  rescale_homography,
                                                                                   rotate_bev_label,
                                                                                   warp_image_by_yaw)
 from projects.SemiBEVSeg.semibevseg.structures import BEVGrid, project_to_image, yaw_homography, yaw_rotation
@@ -288,3 +289,87 @@ def test_conjoint_rotation_matches_the_world_seen_by_a_yawed_camera(converted_sy
     assert intersection[0] / union[0] >= 0.99  # drivable area alone
     wrong_intersection, wrong_union = counts['wrong_sign']
     assert wrong_intersection.sum() / wrong_union.sum() < 0.6  # the check tells the sign apart
+
+
+# ---------------------------------------------------------------------------------- the configs' pipeline
+CPU_SEMI_CONFIG = osp.join(osp.dirname(__file__), '..', '..', '..', 'configs', 'semibevseg',
+                           'semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py')
+
+
+def labeled_dataset_of_the_cpu_config(converted: dict, rotation_after_resize: bool = False, prob: float = 1.0):
+    """The CPU semi config's labeled dataset on the converted world, every sample rotated (or none)."""
+    from mmdet3d.registry import DATASETS
+    from mmengine.registry import init_default_scope
+
+    from projects.SemiBEVSeg.semibevseg.engine import load_config
+    cfg = load_config(CPU_SEMI_CONFIG)
+    init_default_scope('mmdet3d')
+    dataset_cfg = dict(cfg.train_dataloader.dataset.datasets[0], data_root=converted['data_root'] + '/',
+                       ann_file=converted['labeled_info'])
+    pipeline = [dict(step, prob=prob) if step['type'] == 'ConjointRotation' else step
+                for step in dataset_cfg['pipeline']]
+    if rotation_after_resize:
+        pipeline = [step for step in pipeline if step['type'] != 'ConjointRotation']
+        pipeline.insert(-1, dict(cfg.conjoint_rotation, prob=prob))
+    return DATASETS.build(dict(dataset_cfg, pipeline=pipeline))
+
+
+def test_the_configs_rotate_the_full_resolution_image_and_record_its_homography(converted_synthetic: dict) -> None:
+    dataset = labeled_dataset_of_the_cpu_config(converted_synthetic)
+    assert [step.__class__.__name__ for step in dataset.pipeline.transforms].index('ConjointRotation') < \
+        [step.__class__.__name__ for step in dataset.pipeline.transforms].index('Resize3D')
+    np.random.seed(4)
+    meta = dataset[0]['data_samples'].metainfo
+    full_K = np.asarray(dataset.get_data_info(0)['cam2img'])
+    network_K = np.asarray(meta['cam2img'])
+    alpha = meta['conjoint_rotation_angle']
+    assert alpha != 0.0
+    full_shape, network_shape = tuple(meta['conjoint_rotation_img_shape']), tuple(meta['img_shape'][:2])
+    assert full_shape == tuple(meta['ori_shape'][:2]) and network_shape == (300, 400) != full_shape
+    homography = np.asarray(meta['conjoint_rotation_homography'])
+    # Recorded in the pixels of the full-resolution image, with its K: a ground point's pixel there moves to
+    # where the yawed camera sees the point.
+    ground_point = np.array([1.0, CAMERA_HEIGHT, 14.0])
+    rotated_point = yaw_rotation(alpha) @ ground_point
+    for K_of_image, mapping in ((full_K, homography),
+                                (network_K, rescale_homography(homography, full_shape, network_shape))):
+        mapped = mapping @ np.r_[project_to_image(K_of_image, ground_point[None])[0], 1.0]
+        np.testing.assert_allclose(mapped[:2] / mapped[2], project_to_image(K_of_image, rotated_point[None])[0],
+                                   atol=1e-6)
+    # The K of the network input is the resized one (Resize3D after the rotation scales it; the rotation
+    # keeps it): a homography read in the wrong image's pixels is off by the resize factor.
+    np.testing.assert_allclose(network_K[:2], full_K[:2] * np.array([[400 / 1600], [300 / 900]]))
+    assert not np.allclose(rescale_homography(homography, full_shape, network_shape), homography)
+
+
+def test_rotating_before_the_resize_matches_rotating_after_it(converted_synthetic: dict) -> None:
+    import torch
+    before = labeled_dataset_of_the_cpu_config(converted_synthetic)
+    after = labeled_dataset_of_the_cpu_config(converted_synthetic, rotation_after_resize=True)
+    plain = labeled_dataset_of_the_cpu_config(converted_synthetic, prob=0.0)
+    order_errors, rotation_effects = [], []
+    for index in range(len(before)):
+        np.random.seed(index)  # the same angle for both orders
+        rotated_first = before[index]
+        np.random.seed(index)
+        resized_first = after[index]
+        unrotated = plain[index]
+        meta, meta_after = rotated_first['data_samples'].metainfo, resized_first['data_samples'].metainfo
+        assert meta['conjoint_rotation_angle'] == meta_after['conjoint_rotation_angle'] != 0.0
+        # The label rotation does not depend on the image: identical.
+        for key in ('label', 'valid'):
+            assert torch.equal(getattr(rotated_first['data_samples'].gt_bev_seg, key),
+                               getattr(resized_first['data_samples'].gt_bev_seg, key))
+        assert meta['cam2img'] == meta_after['cam2img']
+        # Rotating after the resize is the warp by the recorded homography in the resized image's pixels.
+        np.testing.assert_allclose(
+            rescale_homography(np.asarray(meta['conjoint_rotation_homography']), meta['conjoint_rotation_img_shape'],
+                               meta['img_shape'][:2]), meta_after['conjoint_rotation_homography'], rtol=1e-9)
+        first = rotated_first['inputs']['img'].numpy().astype(np.float32)
+        order_errors.append(np.abs(first - resized_first['inputs']['img'].numpy()).mean(0).ravel())
+        rotation_effects.append(np.abs(first - unrotated['inputs']['img'].numpy()).mean(0).ravel())
+    # The images differ by interpolation only (bilinear at 1600 x 900 then the resize, against the resize then
+    # bilinear at 400 x 300): well under a grey level on average, and far less than the rotation changes them.
+    order_errors, rotation_effects = np.concatenate(order_errors), np.concatenate(rotation_effects)
+    assert order_errors.mean() < 1.0 and (order_errors < 16).mean() > 0.98
+    assert rotation_effects.mean() > 4 * order_errors.mean()

@@ -10,9 +10,10 @@ _base_ = ['../../../semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic
 
 data_root = _base_.protocol_data_root
 input_size = _base_.protocol_input_size
-# The method's training pipeline (conjoint rotation included, in the method config's order) at this input.
-train_pipeline = [dict(step, scale=input_size) if step['type'] == 'Resize3D' else step
-                  for step in _base_.train_pipeline]
+# The method's training pipeline (conjoint rotation included, before the resize as in the method's config) at
+# this input.
+resize = dict(_base_.resize, scale=input_size)
+train_pipeline = [_base_.load_image, _base_.load_label, _base_.conjoint_rotation, resize, _base_.pack_inputs]
 test_pipeline = [
     dict(type='LoadBEVImage'),
     dict(type='LoadBEVLabel', bev_grid=_base_.protocol_bev_grid),

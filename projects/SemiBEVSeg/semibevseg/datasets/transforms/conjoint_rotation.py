@@ -71,6 +71,26 @@ def rotate_bev_label(labels: np.ndarray, valid: np.ndarray, alpha: float,
     return rotated_labels & inside[None], rotated_valid & inside
 
 
+def rescale_homography(homography: np.ndarray, from_shape: Tuple[int, int],
+                       to_shape: Tuple[int, int]) -> np.ndarray:
+    """A pixel homography of a ``from_shape`` image expressed in the pixels of the same image resized.
+
+    A resize scales continuous pixels by ``S = diag(W' / W, H' / H, 1)`` (and ``K`` to ``S K``), so
+    ``K R K^-1`` of the original image becomes ``S H S^-1``: e.g. ``conjoint_rotation_homography`` recorded
+    on the 1600 x 900 image, in the pixels of the resized network input.
+
+    Args:
+        homography: 3 x 3 homography in continuous pixels of the ``from_shape`` image.
+        from_shape: ``(H, W)`` of that image (``conjoint_rotation_img_shape``).
+        to_shape: ``(H', W')`` of the resized image (``img_shape`` after ``Resize3D``).
+
+    Returns:
+        The 3 x 3 homography in continuous pixels of the ``to_shape`` image.
+    """
+    scale = np.diag([to_shape[1] / from_shape[1], to_shape[0] / from_shape[0], 1.0])
+    return scale @ homography @ np.linalg.inv(scale)
+
+
 @TRANSFORMS.register_module()
 class ConjointRotation(BaseTransform):
     """Virtually yaw the camera: image by ``H1 = K R K^-1``, BEV label and validity by ``R``.
@@ -80,12 +100,16 @@ class ConjointRotation(BaseTransform):
     origin (nearest). ``cam2img`` is unchanged: the virtual camera has the same intrinsics. Unlabeled
     samples (no ``gt_bev_seg``) get the image warp only. A sample that is not drawn is returned untouched
     (no warp, no copy). Either way the results record ``conjoint_rotation_angle`` (radians, 0 when not
-    drawn) and ``conjoint_rotation_homography`` (3 x 3 ``H1`` in continuous pixels, identity when not
-    drawn), so the geometry travels as a matrix, not a flag.
+    drawn), ``conjoint_rotation_homography`` (3 x 3 ``H1`` in continuous pixels, identity when not drawn)
+    and ``conjoint_rotation_img_shape`` (``(H, W)`` of the image warped), so the geometry travels as a
+    matrix, not a flag. ``H1`` maps pixels of the image this transform received to pixels of the image it
+    returns, both of ``conjoint_rotation_img_shape``: before ``Resize3D`` (the configs' order) that is the
+    full-resolution image, not the network input; :func:`rescale_homography` gives ``H1`` in the pixels
+    of the resized image.
 
     Required keys: ``img``, ``cam2img``; optional ``gt_bev_seg`` (``C x Z x X`` bool) with
     ``gt_bev_valid`` (``Z x X`` bool). Modified keys: ``img``, ``gt_bev_seg``, ``gt_bev_valid``. Added keys:
-    ``conjoint_rotation_angle``, ``conjoint_rotation_homography``.
+    ``conjoint_rotation_angle``, ``conjoint_rotation_homography``, ``conjoint_rotation_img_shape``.
 
     Args:
         alpha_max: Largest yaw in degrees (paper: 35).
@@ -119,6 +143,7 @@ class ConjointRotation(BaseTransform):
     def transform(self, results: dict) -> dict:
         """Rotate one sample (see the class docstring)."""
         alpha = self._sample_angle()
+        results['conjoint_rotation_img_shape'] = tuple(results['img'].shape[:2])
         if alpha is None:
             results['conjoint_rotation_angle'] = 0.0
             results['conjoint_rotation_homography'] = np.eye(3)
