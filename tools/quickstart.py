@@ -5,12 +5,8 @@ sup-only and Semi-BEVseg training with the CPU configs, evaluation of the final 
 Run it as ``bash tools/quickstart.sh [options]``, which creates ``.venv`` first when it is missing; this file
 needs a Python with the pinned stack (stage 1 runs ``tools/setup_env.sh`` to bring it up to date).
 
-Every option also reads an environment variable (the option wins); ``--tiny`` changes the defaults to a
-minimal setting: 2 scenes x 6 keyframes, 4 iterations, validation every 2 on 6 images, the final evaluation
-on 6 images, 2 panels.
-
-A repeated run reuses the world (when generated with the same settings), rewrites the labels, and skips any
-run whose final checkpoint exists next to a copy of an identical config.
+Every option also reads an environment variable (the option wins); ``--tiny`` replaces those defaults by a
+minimal setting.
 
 Example:
     bash tools/quickstart.sh --tiny --out-dir /tmp/qs --data-root /tmp/qs/world   # smoke run, ~4 CPU-minutes
@@ -37,6 +33,8 @@ NUM_STAGES = 6
 PROGRESS_PATTERN = re.compile(r'Iter\((train|val|test)\)|best checkpoint|Error|error:')
 WORLD_STAMP = '.quickstart-world'
 WORLD_PROGRESS_SECONDS = 15
+REUSE_NOTE = ('A repeated run reuses the world (when generated with the same settings) and skips every run whose '
+              'final checkpoint exists next to a copy of an identical config.')
 
 
 class QuickstartMethod(NamedTuple):
@@ -65,29 +63,32 @@ METHODS: Dict[str, QuickstartMethod] = OrderedDict([
 ])
 DEFAULT_METHODS = 'sup-only semibevseg'
 
-# Option -> (environment variable, default, --tiny default); the values stay strings until parsed.
-WHOLE_NUMBER_OPTIONS = OrderedDict([
-    ('scenes', ('QUICKSTART_SCENES', '8', '2')),
-    ('samples_per_scene', ('QUICKSTART_SAMPLES_PER_SCENE', '20', '6')),
-    ('iters', ('QUICKSTART_ITERS', '200', '4')),
-    ('val_interval', ('QUICKSTART_VAL_INTERVAL', '50', '2')),
-    ('val_samples', ('QUICKSTART_VAL_SAMPLES', '24', '6')),
-    ('test_samples', ('QUICKSTART_TEST_SAMPLES', '0', '6')),
-    ('workers', ('QUICKSTART_WORKERS', '2', None)),
-    ('panels', ('QUICKSTART_PANELS', '4', '2')),
-    ('seed', ('QUICKSTART_SEED', '0', None)),
+
+class WholeNumberOption(NamedTuple):
+    """A whole-number option: the environment variable giving its default, the default, ``--tiny``'s value."""
+
+    variable: str
+    default: str
+    tiny_default: Optional[str]
+    help: str
+
+
+# The values stay strings until argparse parses them, so a bad environment variable is refused like an option.
+WHOLE_NUMBER_OPTIONS: Dict[str, WholeNumberOption] = OrderedDict([
+    ('scenes', WholeNumberOption('QUICKSTART_SCENES', '8', '2', 'synthetic scenes (3/4 train, 1/4 val)')),
+    ('samples_per_scene', WholeNumberOption('QUICKSTART_SAMPLES_PER_SCENE', '20', '6',
+                                            'keyframes per scene (x 6 cameras)')),
+    ('iters', WholeNumberOption('QUICKSTART_ITERS', '200', '4', 'training iterations of each run')),
+    ('val_interval', WholeNumberOption('QUICKSTART_VAL_INTERVAL', '50', '2',
+                                       'validation (teacher + student) every N iterations')),
+    ('val_samples', WholeNumberOption('QUICKSTART_VAL_SAMPLES', '24', '6', 'validation images during training, '
+                                      'spread over the val scenes (0: all of them)')),
+    ('test_samples', WholeNumberOption('QUICKSTART_TEST_SAMPLES', '0', '6',
+                                       'images of the final evaluation (0: the whole validation split)')),
+    ('workers', WholeNumberOption('QUICKSTART_WORKERS', '2', None, 'processes generating the world and labels')),
+    ('panels', WholeNumberOption('QUICKSTART_PANELS', '4', '2', 'comparison panels in the report')),
+    ('seed', WholeNumberOption('QUICKSTART_SEED', '0', None, 'training seed of every run (randomness.seed)')),
 ])
-OPTION_HELP = dict(
-    scenes='synthetic scenes (3/4 train, 1/4 val)',
-    samples_per_scene='keyframes per scene (x 6 cameras)',
-    iters='training iterations of each run',
-    val_interval='validation (teacher + student) every N iterations',
-    val_samples='validation images during training, spread over the val scenes (0: all of them)',
-    test_samples='images of the final evaluation (0: the whole validation split)',
-    workers='processes generating the world and labels',
-    panels='comparison panels in the report',
-    seed='training seed of every run (randomness.seed)',
-)
 
 
 def whole_number(text: str) -> int:
@@ -98,7 +99,7 @@ def whole_number(text: str) -> int:
 
 
 def build_parser(tiny: bool = False) -> argparse.ArgumentParser:
-    """The command line; ``tiny``: the defaults of ``--tiny`` (options and environment variables still win).
+    """The command line; with ``tiny``, ``--tiny``'s values replace the defaults and environment variables.
 
     Args:
         tiny: Whether ``--tiny`` is on the command line.
@@ -108,16 +109,18 @@ def build_parser(tiny: bool = False) -> argparse.ArgumentParser:
     """
     parser = argparse.ArgumentParser(
         prog='tools/quickstart.sh', description=__doc__.split('\n\n')[0].replace('\n', ' '),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        epilog=REUSE_NOTE, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument('--out-dir', default=os.environ.get('QUICKSTART_OUT_DIR', 'work_dirs/quickstart'),
                         help='runs, configs and report/ (QUICKSTART_OUT_DIR)')
     parser.add_argument('--data-root', default=os.environ.get('QUICKSTART_DATA_ROOT', 'data/synthetic-nuscenes'),
                         help='the synthetic world (QUICKSTART_DATA_ROOT)')
-    for dest, (variable, default, tiny_default) in WHOLE_NUMBER_OPTIONS.items():
-        if tiny and tiny_default is not None:
-            default = tiny_default
+    for dest, option in WHOLE_NUMBER_OPTIONS.items():
+        if tiny and option.tiny_default is not None:
+            default = option.tiny_default
+        else:
+            default = os.environ.get(option.variable, option.default)
         parser.add_argument(f'--{dest.replace("_", "-")}', dest=dest, type=whole_number, metavar='N',
-                            default=os.environ.get(variable, default), help=f'{OPTION_HELP[dest]} ({variable})')
+                            default=default, help=f'{option.help} ({option.variable})')
     parser.add_argument('--methods', default=os.environ.get('QUICKSTART_METHODS', DEFAULT_METHODS),
                         metavar='"A B ..."',
                         help=f'runs to train and compare, the first is the baseline; any of {" ".join(METHODS)} '
@@ -125,8 +128,8 @@ def build_parser(tiny: bool = False) -> argparse.ArgumentParser:
     parser.add_argument('--skip-setup', action='store_true', default=os.environ.get('QUICKSTART_SKIP_SETUP') == '1',
                         help='do not run tools/setup_env.sh; use the python running this (QUICKSTART_SKIP_SETUP=1)')
     parser.add_argument('--tiny', action='store_true',
-                        help='a minimal setting: 2 scenes x 6 keyframes, 4 iterations, validation every 2 and '
-                        'the final evaluation on 6 images')
+                        help='a minimal setting: 2 scenes x 6 keyframes, 4 iterations, validation every 2 on 6 images, '
+                        'the final evaluation on 6 images, 2 panels (other options still win)')
     return parser
 
 

@@ -117,7 +117,9 @@ def test_bad_knobs_fail_before_any_work(tmp_path: Path) -> None:
 
 
 def test_tiny_sets_the_defaults_and_explicit_options_win_in_any_order(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.delenv('QUICKSTART_ITERS', raising=False)
+    for option in quickstart.WHOLE_NUMBER_OPTIONS.values():
+        monkeypatch.delenv(option.variable, raising=False)
+    monkeypatch.delenv('QUICKSTART_METHODS', raising=False)
     args = quickstart.parse_args(['--iters', '6', '--tiny'])
     assert (args.iters, args.val_interval, args.scenes, args.samples_per_scene) == (6, 2, 2, 6)
     assert (args.val_samples, args.test_samples, args.panels) == (6, 6, 2)
@@ -135,6 +137,7 @@ def test_environment_variables_set_the_defaults(monkeypatch: pytest.MonkeyPatch)
     args = quickstart.parse_args([])
     assert (args.iters, args.val_interval, args.methods, args.skip_setup) == (30, 10, ['sup-only', 'cps'], True)
     assert quickstart.parse_args(['--iters', '40']).iters == 40
+    assert quickstart.parse_args(['--tiny']).iters == 4  # --tiny replaces the environment's defaults too
 
 
 def test_every_method_has_its_cpu_config() -> None:
