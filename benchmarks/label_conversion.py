@@ -32,16 +32,16 @@ import sys
 import tempfile
 from typing import List
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
-
 import numpy as np
 
+from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
+
 # Runs PON's label loop on a dataroot and prints {"cameras": N, "labels_s": T, "setup_s": S} (argv: repo,
-# dataroot, version, output folder). Timing covers process_scene over every scene, as in its __main__.
+# dataroot, version, output folder; PYTHONPATH holds the repo). Timing covers process_scene over every scene, as
+# in its __main__.
 PON_DRIVER = r'''
 import json, os, sys, time
 repo, root, version, out = sys.argv[1:5]
-sys.path.insert(0, repo)
 import scripts.make_nuscenes_labels as pon
 import src.data.nuscenes.utils as nusc_utils
 from nuscenes import NuScenes
@@ -126,9 +126,11 @@ def time_ours(data_root: str, version: str, workers: int, protocol: str = 'exact
 
 def time_pon(pon_repo: str, data_root: str, version: str) -> dict:
     out_dir = tempfile.mkdtemp(prefix='pon-labels-')
-    result = subprocess.run([sys.executable, '-c', PON_DRIVER, osp.abspath(pon_repo), osp.abspath(data_root),
-                             version, out_dir], capture_output=True, text=True,
-                            env=dict(os.environ, OMP_NUM_THREADS='1'))
+    repo = osp.abspath(pon_repo)
+    python_path = os.pathsep.join(filter(None, (repo, os.environ.get('PYTHONPATH'))))
+    result = subprocess.run([sys.executable, '-c', PON_DRIVER, repo, osp.abspath(data_root), version, out_dir],
+                            capture_output=True, text=True,
+                            env=dict(os.environ, OMP_NUM_THREADS='1', PYTHONPATH=python_path))
     if result.returncode != 0:
         shutil.rmtree(out_dir, ignore_errors=True)
         raise RuntimeError(f"PON's script failed:\n{result.stderr[-3000:]}")
@@ -207,8 +209,7 @@ def main(argv: List[str] = None) -> None:
     text = json.dumps(report, indent=2)
     print(text)
     if args.out:
-        with open(args.out, 'w') as stream:
-            stream.write(text + '\n')
+        write_text_atomic(args.out, text + '\n')
 
 
 if __name__ == '__main__':

@@ -15,18 +15,15 @@ Examples:
 import argparse
 import json
 import os
-import os.path as osp
 import platform
 import resource
 import shutil
-import sys
 import tempfile
 import time
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
-
-from projects.SemiBEVSeg.semibevseg.datasets.synthetic import (  # noqa: E402
-    DEFAULT_SAMPLES_PER_SCENE, DEFAULT_SCENES, generate_synthetic_world)
+from projects.SemiBEVSeg.semibevseg.datasets.synthetic import (DEFAULT_SAMPLES_PER_SCENE, DEFAULT_SCENES,
+                                                               generate_synthetic_world)
+from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
 
 
 def _cpu_seconds() -> float:
@@ -68,8 +65,7 @@ def main() -> None:
     text = json.dumps(result, indent=2)
     print(text)
     if args.out:
-        with open(args.out, 'w') as handle:
-            handle.write(text + '\n')
+        write_text_atomic(args.out, text + '\n')
 
 
 if __name__ == '__main__':

@@ -14,7 +14,6 @@ Examples:
 import argparse
 import contextlib
 import json
-import os
 import os.path as osp
 import platform
 import resource
@@ -23,15 +22,14 @@ import sys
 import time
 from typing import Callable, Dict, List
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
-
 import numpy as np
 import torch
 
+from projects.SemiBEVSeg.semibevseg.analysis import NUSCENES_CAM_FRONT_K, NUSCENES_IMAGE_SIZE
+from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
+
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..'))
 DEFAULT_CONFIG = 'configs/pon/pon_r50-fpn_8xb4-25e_nus-bevseg.py'
-# nuScenes CAM_FRONT intrinsics of the 1600 x 900 image; scaled per axis to the input size.
-NUSCENES_K = np.array([[1266.42, 0.0, 816.27], [0.0, 1266.42, 491.51], [0.0, 0.0, 1.0]])
 
 
 def parse_args(argv: List[str] = None) -> argparse.Namespace:
@@ -76,9 +74,9 @@ def make_batch(batch_size: int, width: int, height: int, seed: int = 0) -> dict:
     rng = np.random.default_rng(seed)
     samples = []
     for index in range(batch_size):
-        K = NUSCENES_K.copy()
-        K[0] *= width / 1600
-        K[1] *= height / 900
+        K = NUSCENES_CAM_FRONT_K.copy()
+        K[0] *= width / NUSCENES_IMAGE_SIZE[0]
+        K[1] *= height / NUSCENES_IMAGE_SIZE[1]
         K[:2, :2] *= 1 + rng.uniform(-0.01, 0.01)
         sample = Det3DDataSample(metainfo=dict(cam2img=K.tolist(), img_shape=(height, width),
                                                ori_shape=(height, width), img_path=f'random_{index}.jpg',
@@ -278,10 +276,7 @@ def main() -> None:
     text = json.dumps(report, indent=2)
     print(text)
     if args.out:
-        tmp = args.out + '.tmp'
-        with open(tmp, 'w') as f:
-            f.write(text + '\n')
-        os.replace(tmp, args.out)
+        write_text_atomic(args.out, text + '\n')
 
 
 if __name__ == '__main__':

@@ -17,15 +17,13 @@ import os
 import os.path as osp
 import sys
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
-
 from mmengine.config import Config, ConfigDict
 from mmengine.registry import RUNNERS
 from mmengine.runner import Runner
 
-from projects.SemiBEVSeg.semibevseg.datasets.info_files import write_json_atomic
 from projects.SemiBEVSeg.semibevseg.engine import add_launch_arguments, load_tool_config
 from projects.SemiBEVSeg.semibevseg.evaluation.metrics.dump_bev_seg_predictions import PICKLE_SUFFIXES
+from projects.SemiBEVSeg.semibevseg.fileio import write_json_atomic
 from projects.SemiBEVSeg.semibevseg.visualization import ensure_writable_dir
 
 VISUALIZATION_HOOK = 'BEVSegVisualizationHook'

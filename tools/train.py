@@ -8,8 +8,6 @@ import argparse
 import os.path as osp
 import sys
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
-
 import torch
 from mmengine.registry import RUNNERS
 from mmengine.runner import Runner

@@ -1,11 +1,8 @@
-"""tools/analysis_tools/analyze_logs.py: curves that compare methods on the same footing."""
+"""experiments.training_curves (behind analyze_logs.py and the reports): curves that compare methods on the
+same footing."""
 import math
-import os.path as osp
-import sys
 
-REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
-sys.path.insert(0, osp.join(REPO_ROOT, 'tools', 'analysis_tools'))
-import analyze_logs  # noqa: E402
+from projects.SemiBEVSeg.semibevseg.experiments import training_curves
 
 SUP_ONLY = dict(iter=10, loss=1.1, loss_dice=1.0, loss_bce=0.1)
 SEMI = dict(iter=10, loss=1.2, sup_loss_dice=1.0, sup_loss_bce=0.1, loss_seg_consistency=0.05,
@@ -17,15 +14,15 @@ UNIMATCH = dict(iter=10, loss=1.3, sup_loss_dice=1.0, loss_strong_view_1=0.1, lo
 
 
 def test_supervised_loss_is_one_network_labeled_loss() -> None:
-    assert math.isclose(analyze_logs.supervised_loss(SUP_ONLY), 1.1)
-    assert math.isclose(analyze_logs.supervised_loss(SEMI), 1.1)  # the unlabeled terms are not in it
-    assert math.isclose(analyze_logs.supervised_loss(CPS), 1.1)  # mean of the two networks, not their sum
-    assert math.isnan(analyze_logs.supervised_loss(dict(iter=1)))
+    assert math.isclose(training_curves.supervised_loss(SUP_ONLY), 1.1)
+    assert math.isclose(training_curves.supervised_loss(SEMI), 1.1)  # the unlabeled terms are not in it
+    assert math.isclose(training_curves.supervised_loss(CPS), 1.1)  # mean of the two networks, not their sum
+    assert math.isnan(training_curves.supervised_loss(dict(iter=1)))
 
 
 def test_unlabeled_terms_of_every_method_and_none_of_sup_only() -> None:
-    assert analyze_logs.unlabeled_loss_keys([SUP_ONLY]) == []
-    assert analyze_logs.unlabeled_loss_keys([SEMI]) == ['loss_feature_consistency', 'loss_seg_consistency']
-    assert analyze_logs.unlabeled_loss_keys([CPS]) == ['loss_cps_1', 'loss_cps_2']
-    assert analyze_logs.unlabeled_loss_keys([UNIMATCH]) == ['loss_feature_perturbation', 'loss_strong_view_1',
-                                                            'loss_strong_view_2']
+    assert training_curves.unlabeled_loss_keys([SUP_ONLY]) == []
+    assert training_curves.unlabeled_loss_keys([SEMI]) == ['loss_feature_consistency', 'loss_seg_consistency']
+    assert training_curves.unlabeled_loss_keys([CPS]) == ['loss_cps_1', 'loss_cps_2']
+    assert training_curves.unlabeled_loss_keys([UNIMATCH]) == ['loss_feature_perturbation', 'loss_strong_view_1',
+                                                               'loss_strong_view_2']

@@ -10,6 +10,8 @@ import pytest
 import torch
 from mmengine.config import Config
 
+from projects.SemiBEVSeg.semibevseg.experiments.training_curves import load_scalars, train_time_summary
+
 REPO_ROOT = Path(__file__).resolve().parents[2]
 for folder in ('misc', 'model_converters', 'analysis_tools'):
     sys.path.insert(0, str(REPO_ROOT / 'tools' / folder))
@@ -180,8 +182,7 @@ def test_keys_plots_the_requested_series_and_names_unknown_keys(tmp_path: Path, 
 
 
 def test_summary_reports_time_per_iteration_without_the_start_up_window(tmp_path: Path, capsys) -> None:
-    summary = analyze_logs.train_time_summary(analyze_logs.load_scalars(
-        str(_work_dir(tmp_path / 'run', [5.0, 1.0, 1.2, 0.8])))[0])
+    summary = train_time_summary(load_scalars(str(_work_dir(tmp_path / 'run', [5.0, 1.0, 1.2, 0.8])))[0])
     assert summary['last_iter'] == 40 and summary['mean_s_per_iter'] == pytest.approx(1.0)
     assert summary['slowest_iter'] == 30 and summary['fastest_iter'] == 40
     assert summary['estimated_hours'] == pytest.approx(40 / 3600)

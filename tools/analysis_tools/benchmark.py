@@ -12,21 +12,12 @@ Examples:
 """
 import argparse
 import json
-import os
-import os.path as osp
 import platform
 import sys
-import tempfile
 import time
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-# nuScenes CAM_FRONT intrinsics of the 1600 x 900 image; scaled per axis to the network input.
-NUSCENES_K = np.array([[1266.42, 0.0, 816.27], [0.0, 1266.42, 491.51], [0.0, 0.0, 1.0]])
-NUSCENES_SIZE = (1600, 900)
+import numpy as np
 
 
 def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
@@ -46,22 +37,14 @@ def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
     return args
 
 
-def input_size(cfg) -> Tuple[int, int]:
-    """``(W, H)`` of the test pipeline's ``Resize3D`` (every input of a config has this size)."""
-    for step in cfg.test_dataloader.dataset.pipeline:
-        if step['type'] in ('Resize3D', 'Resize') and 'scale' in step:
-            return tuple(int(v) for v in step['scale'])
-    raise ValueError('the config\'s test pipeline has no Resize3D with a fixed scale')
-
-
 def random_batch(width: int, height: int, batch_size: int, seed: int = 0) -> Dict:
     """A collated batch as the dataloader gives it: uint8 images and samples with ``cam2img``."""
     import torch
     from mmdet3d.structures import Det3DDataSample
-    from projects.SemiBEVSeg.semibevseg.structures import scale_intrinsics
+    from projects.SemiBEVSeg.semibevseg.analysis import scaled_cam_front_intrinsics
 
     generator = torch.Generator().manual_seed(seed)
-    K = scale_intrinsics(NUSCENES_K, width / NUSCENES_SIZE[0], height / NUSCENES_SIZE[1])
+    K = scaled_cam_front_intrinsics(width, height)
     images, samples = [], []
     for _ in range(batch_size):
         images.append(torch.randint(0, 256, (3, height, width), dtype=torch.uint8, generator=generator))
@@ -70,31 +53,15 @@ def random_batch(width: int, height: int, batch_size: int, seed: int = 0) -> Dic
     return dict(inputs=dict(img=images), data_samples=samples)
 
 
-def build_model(config: str, checkpoint: Optional[str], device: str):
-    from mmengine.registry import init_default_scope
-    from mmengine.runner import load_checkpoint
-    from mmdet3d.registry import MODELS
-    from projects.SemiBEVSeg.semibevseg.engine import load_config
-
-    cfg = load_config(config)
-    init_default_scope(cfg.get('default_scope', 'mmdet3d'))
-    import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the project's modules)
-    model = MODELS.build(cfg.model)
-    if checkpoint:
-        if not osp.isfile(checkpoint):
-            raise FileNotFoundError(f'checkpoint file not found: {checkpoint!r}')
-        load_checkpoint(model, checkpoint, map_location='cpu', strict=True, logger='silent')
-    return cfg, model.to(device).eval()
-
-
 def benchmark(args: argparse.Namespace) -> Dict:
     import torch
+    from projects.SemiBEVSeg.semibevseg.analysis import build_config_model, config_input_size
     if args.threads:
         torch.set_num_threads(args.threads)
     if args.amp and not args.device.startswith('cuda'):
         raise ValueError('--amp needs a CUDA device')
-    cfg, model = build_model(args.config, args.checkpoint, args.device)
-    width, height = input_size(cfg)
+    cfg, model = build_config_model(args.config, args.checkpoint, args.device)
+    width, height = config_input_size(cfg)
     batch = random_batch(width, height, args.batch_size)
     cuda = args.device.startswith('cuda')
 
@@ -136,12 +103,8 @@ def main(argv: Optional[List[str]] = None) -> None:
     text = json.dumps(result, indent=2)
     print(text)
     if args.out:
-        directory = osp.dirname(osp.abspath(args.out))
-        os.makedirs(directory, exist_ok=True)
-        handle, tmp_path = tempfile.mkstemp(dir=directory)
-        with os.fdopen(handle, 'w') as stream:
-            stream.write(text + '\n')
-        os.replace(tmp_path, args.out)
+        from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
+        write_text_atomic(args.out, text + '\n')
 
 
 if __name__ == '__main__':

@@ -13,19 +13,11 @@ Examples:
 """
 import argparse
 import json
-import os
-import os.path as osp
 import sys
-import tempfile
 from typing import Dict, List, Optional, Tuple
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
-
-import torch  # noqa: E402
-from torch import nn  # noqa: E402
-
-sys.path.insert(0, osp.dirname(osp.abspath(__file__)))  # noqa: E402
-from benchmark import NUSCENES_K, NUSCENES_SIZE, input_size  # noqa: E402
+import torch
+from torch import nn
 
 PARTS = ('backbone', 'neck', 'view_transformer', 'decoder', 'head')
 
@@ -48,23 +40,18 @@ def complexity(config: str, shape: Optional[Tuple[int, int]] = None, table: bool
     """FLOPs / parameters of the config's (teacher) segmentor for one ``H x W`` image."""
     from mmengine.analysis import FlopAnalyzer, parameter_count
     from mmengine.analysis.print_helper import complexity_stats_table
-    from mmengine.registry import init_default_scope
-    from mmdet3d.registry import MODELS
-    from projects.SemiBEVSeg.semibevseg.engine import load_config
-    from projects.SemiBEVSeg.semibevseg.structures import scale_intrinsics
+    from projects.SemiBEVSeg.semibevseg.analysis import (build_config_model, config_input_size,
+                                                         scaled_cam_front_intrinsics)
 
-    cfg = load_config(config)
-    init_default_scope(cfg.get('default_scope', 'mmdet3d'))
-    import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the project's modules)
-    model = MODELS.build(cfg.model)
+    cfg, model = build_config_model(config)
     segmentor = getattr(model, 'teacher', model)
     if not hasattr(segmentor, 'forward_bev'):
         raise ValueError(f'{config}: {type(segmentor).__name__} has no forward_bev; expected a BEVSegmentor')
     if shape is None:
-        width, height = input_size(cfg)
+        width, height = config_input_size(cfg)
     else:
         height, width = shape
-    K = scale_intrinsics(NUSCENES_K, width / NUSCENES_SIZE[0], height / NUSCENES_SIZE[1])
+    K = scaled_cam_front_intrinsics(width, height)
     wrapper = ImageToBEV(segmentor, torch.as_tensor(K, dtype=torch.float32)[None], (height, width)).eval()
     imgs = torch.randn(1, 3, height, width)
     analyzer = FlopAnalyzer(wrapper, (imgs, ))
@@ -106,12 +93,8 @@ def main(argv: Optional[List[str]] = None) -> None:
     if table:
         print(table)
     if args.out:
-        directory = osp.dirname(osp.abspath(args.out))
-        os.makedirs(directory, exist_ok=True)
-        handle, tmp_path = tempfile.mkstemp(dir=directory)
-        with os.fdopen(handle, 'w') as stream:
-            stream.write(text + '\n')
-        os.replace(tmp_path, args.out)
+        from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
+        write_text_atomic(args.out, text + '\n')
 
 
 if __name__ == '__main__':

@@ -27,13 +27,13 @@ import sys
 import time
 from typing import List, Sequence
 
-REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
-sys.path.insert(0, REPO_ROOT)  # noqa: E402  (the project package, as tools/train.py)
-
-from projects.SemiBEVSeg.semibevseg.experiments import (  # noqa: E402
+from projects.SemiBEVSeg.semibevseg.experiments import (
     BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS, PROTOCOL_METHODS, RESULT_FILE, ProtocolError, RunOverrides,
     build_grid, check_world, execute_run, run_config, run_state, config_fingerprint, write_protocol_outputs)
-from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES  # noqa: E402
+from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
+
+# The protocol's configs (configs/experiments/protocol/) are found relative to the repository.
+REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
 
 DEFAULT_DATA_ROOT = 'data/synthetic-3way'
 DEFAULT_WORK_DIR = 'work_dirs/protocol'

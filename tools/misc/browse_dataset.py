@@ -17,8 +17,6 @@ import os.path as osp
 import sys
 from typing import Iterable, List
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
-
 import numpy as np
 from mmengine.config import Config, DictAction
 

@@ -12,8 +12,6 @@ import os.path as osp
 import sys
 from typing import List
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
-
 import cv2
 import numpy as np
 

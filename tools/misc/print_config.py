@@ -8,8 +8,6 @@ import argparse
 import os.path as osp
 import sys
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
-
 from mmengine.config import DictAction
 
 
@@ -25,8 +23,8 @@ def parse_args(argv=None) -> argparse.Namespace:
 def main(argv=None) -> str:
     """Print (and optionally save) the resolved config; returns its text."""
     args = parse_args(argv)
-    from projects.SemiBEVSeg.semibevseg.datasets.info_files import write_text_atomic
     from projects.SemiBEVSeg.semibevseg.engine import load_config
+    from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
     try:
         cfg = load_config(args.config, args.cfg_options)
     except (FileNotFoundError, KeyError, ValueError) as error:

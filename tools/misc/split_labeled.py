@@ -7,10 +7,7 @@ Example:
         --ratios 0.025 0.05 0.1 0.2 0.4 0.5
 """
 import argparse
-import os.path as osp
 import sys
-
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
 
 
 def main(argv=None) -> None:

@@ -12,13 +12,10 @@ Examples:
 """
 import argparse
 import hashlib
-import os
+import io
 import os.path as osp
 import sys
-import uuid
 from typing import Dict, Optional, Tuple
-
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
 
 import torch
 
@@ -78,6 +75,7 @@ def publish(in_file: str, out_file: str, extract: str = 'auto') -> str:
     if not out_file.endswith('.pth'):
         raise PublishError(f'output {out_file!r} must end with .pth')
     import projects.SemiBEVSeg.semibevseg  # noqa: F401  (allow-lists what mmengine stores in checkpoints)
+    from projects.SemiBEVSeg.semibevseg.fileio import write_bytes_atomic
     checkpoint = torch.load(in_file, map_location='cpu')
     if not isinstance(checkpoint, dict) or 'state_dict' not in checkpoint:
         found = sorted(checkpoint) if isinstance(checkpoint, dict) else type(checkpoint).__name__
@@ -96,20 +94,12 @@ def publish(in_file: str, out_file: str, extract: str = 'auto') -> str:
     meta['published_from'] = osp.basename(in_file)
     release = dict(state_dict=state_dict, meta=meta)
 
-    directory = osp.dirname(osp.abspath(out_file))
-    os.makedirs(directory, exist_ok=True)
-    tmp = osp.join(directory, f'.{osp.basename(out_file)}.{uuid.uuid4().hex}.tmp')
-    try:
-        torch.save(release, tmp)
-        digest = hashlib.sha256()
-        with open(tmp, 'rb') as handle:
-            for chunk in iter(lambda: handle.read(1 << 20), b''):
-                digest.update(chunk)
-        final = f'{osp.splitext(osp.abspath(out_file))[0]}-{digest.hexdigest()[:8]}.pth'
-        os.replace(tmp, final)
-    finally:
-        if osp.exists(tmp):
-            os.remove(tmp)
+    # Serialised in memory first: the file name carries the hash of the bytes.
+    buffer = io.BytesIO()
+    torch.save(release, buffer)
+    data = buffer.getvalue()
+    final = f'{osp.splitext(osp.abspath(out_file))[0]}-{hashlib.sha256(data).hexdigest()[:8]}.pth'
+    write_bytes_atomic(final, data)
     return final
 
 

@@ -6,6 +6,7 @@ from typing import Dict
 
 import pytest
 
+from killed_writer import kill_during_write
 from projects.SemiBEVSeg.semibevseg.datasets.synthetic import generate_synthetic_world, writer
 
 
@@ -60,20 +61,12 @@ def test_bad_arguments_are_refused_before_anything_is_written(tmp_path: Path, ar
     assert not os.path.exists(tmp_path / 'world')
 
 
-def test_an_interrupted_write_leaves_no_partial_file_and_is_cleaned_up(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_next_run_removes_what_a_killed_write_left_behind(tmp_path: Path) -> None:
     target = tmp_path / 'samples' / 'CAM_FRONT' / 'image.jpg'
-
-    def killed(source: str, destination: str) -> None:
-        raise KeyboardInterrupt('killed before the rename')
-
-    monkeypatch.setattr(writer.os, 'replace', killed)
-    with pytest.raises(KeyboardInterrupt):
-        writer.atomic_write_bytes(str(target), b'jpeg bytes')
-    monkeypatch.undo()
-    assert not target.exists()
-    leftovers = list(target.parent.iterdir())
-    assert len(leftovers) == 1 and '.tmp-' in leftovers[0].name
-    # The next run starts by removing what the interrupted one left behind.
-    assert writer.remove_temporaries(str(tmp_path)) == 1
-    assert list(target.parent.iterdir()) == []
+    target.parent.mkdir(parents=True)
+    kill_during_write(target)
+    assert not target.exists() and len(list(target.parent.iterdir())) == 1
+    staging = tmp_path / 'v1.0-mini.tmp-123'  # an interrupted write_tables
+    staging.mkdir()
+    assert writer.remove_temporaries(str(tmp_path)) == 2
+    assert list(target.parent.iterdir()) == [] and not staging.exists()

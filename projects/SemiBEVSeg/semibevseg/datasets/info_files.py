@@ -1,26 +1,9 @@
-"""Reading and atomically writing the project's JSON info files and label-directory stamps."""
+"""Reading the project's JSON info files and describing label directories (written with ``fileio``)."""
 import json
 import os.path as osp
 from typing import Any, Dict
 
-from .. import fileio
-
 LABEL_STAMP_NAME = 'label_protocol.json'
-
-
-def write_text_atomic(path: str, text: str) -> None:
-    """Write ``text`` so that ``path`` is either absent, the old file, or complete.
-
-    The text goes to a temporary file in the same directory, which then replaces ``path`` in one
-    ``os.replace`` (atomic on POSIX and Windows within one file system); a full disk raises
-    :class:`~...fileio.DiskFullError` naming the path and the bytes needed (see :mod:`...fileio.atomic_write`).
-    """
-    fileio.write_text_atomic(path, text)
-
-
-def write_json_atomic(path: str, content: Any, indent: int = None) -> None:
-    """Write ``content`` as JSON (and a newline) atomically, as :func:`write_text_atomic`."""
-    write_text_atomic(path, json.dumps(content, indent=indent, sort_keys=False) + '\n')
 
 
 def load_info_file(path: str) -> Dict[str, Any]:

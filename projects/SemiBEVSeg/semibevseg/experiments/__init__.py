@@ -4,14 +4,14 @@ from .protocol import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT
                        ProtocolError, ProtocolMethod, ProtocolRun, RunOverrides, build_grid, check_world,
                        config_fingerprint, execute_run, run_config, run_state)
 from .protocol_report import markdown_report, plot_protocol_curves, summarize, write_protocol_outputs
-from .training_curves import (load_scalars, miou_keys, plot_curves, scalar_files, supervised_loss, unlabeled_loss_keys,
-                              write_figure_atomic)
+from .training_curves import (format_summary, load_scalars, logged_keys, miou_keys, plot_curves, plot_keys,
+                              scalar_files, supervised_loss, train_time_summary, unlabeled_loss_keys)
 
 __all__ = [
     'evenly_spaced_subset', 'replace_data_roots', 'scale_ema_horizon', 'shorten_schedule', 'BASELINE_METHOD',
     'DEFAULT_METHODS', 'DEFAULT_RATIOS', 'DEFAULT_SEEDS', 'PROTOCOL_METHODS', 'RESULT_FILE', 'RUN_RECORD', 'ProtocolError',
     'ProtocolMethod', 'ProtocolRun', 'RunOverrides', 'build_grid', 'check_world', 'config_fingerprint',
     'execute_run', 'run_config', 'run_state', 'markdown_report', 'plot_protocol_curves', 'summarize',
-    'write_protocol_outputs', 'load_scalars', 'miou_keys', 'plot_curves', 'scalar_files', 'supervised_loss',
-    'unlabeled_loss_keys', 'write_figure_atomic'
+    'write_protocol_outputs', 'format_summary', 'load_scalars', 'logged_keys', 'miou_keys', 'plot_curves',
+    'plot_keys', 'scalar_files', 'supervised_loss', 'train_time_summary', 'unlabeled_loss_keys'
 ]

@@ -30,8 +30,9 @@ from typing import Callable, Dict, List, Optional, Sequence
 from mmengine.config import Config
 
 from ..datasets.converters import label_ratio_name
-from ..datasets.info_files import load_info_file, write_json_atomic
+from ..datasets.info_files import load_info_file
 from ..engine.config_loading import load_config
+from ..fileio import write_json_atomic
 from .config_derivation import evenly_spaced_subset, replace_data_roots, shorten_schedule
 from .training_curves import load_scalars, supervised_loss
 

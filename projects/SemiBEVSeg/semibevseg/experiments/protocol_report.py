@@ -15,8 +15,7 @@ matplotlib.use('Agg')  # files only; no display on servers or CI
 from matplotlib.figure import Figure  # noqa: E402
 
 from ..datasets.converters import label_ratio_name  # noqa: E402
-from ..datasets.info_files import write_json_atomic, write_text_atomic  # noqa: E402
-from .training_curves import write_figure_atomic  # noqa: E402
+from ..fileio import write_figure_atomic, write_json_atomic, write_text_atomic  # noqa: E402
 
 
 def _mean_std(values: Sequence[Optional[float]]) -> Dict[str, Optional[float]]:
@@ -163,7 +162,7 @@ def plot_protocol_curves(results: List[dict], out_dir: str) -> List[str]:
         figure.suptitle(f'protocol curves at {100 * ratio:g} % labels')
         figure.tight_layout()
         path = osp.join(out_dir, f'curves_{label_ratio_name(ratio)}.png')
-        write_figure_atomic(figure, path)
+        write_figure_atomic(path, figure)
         paths.append(path)
     return paths
 

@@ -4,21 +4,21 @@ mmengine's ``LocalVisBackend`` writes one JSON object per line to
 ``<work_dir>/<timestamp>/vis_data/scalars.json``: training lines carry ``iter`` (and ``loss``, ``lr``, each
 loss term), validation lines the metrics (``mIoU``, ``IoU_<class>``; ``teacher/mIoU`` and ``student/mIoU``
 under ``mmdet.TeacherStudentValLoop``). A resumed run has several timestamp folders; they are read in order.
-Used by ``tools/analysis_tools/analyze_logs.py``, the quickstart report and the protocol runner.
+Used by ``tools/analysis_tools/analyze_logs.py`` (also for its ``--keys`` plots and ``--summary`` timings),
+the quickstart report and the protocol runner.
 """
 import glob
 import json
 import math
-import os
 import os.path as osp
-import tempfile
-from typing import Dict, List, Tuple
+from typing import Dict, List, Sequence, Tuple
 
 import matplotlib
 
 matplotlib.use('Agg')  # files only; no display on servers or CI
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+
+from ..fileio import write_figure_atomic  # noqa: E402
 
 Records = List[dict]
 
@@ -147,19 +147,90 @@ def plot_curves(runs: Dict[str, Tuple[Records, Records]], out: str, title: str =
     if title:
         figure.suptitle(title)
     figure.tight_layout()
-    write_figure_atomic(figure, out)
+    write_figure_atomic(out, figure)
     return plotted
 
 
-def write_figure_atomic(figure: Figure, path: str) -> None:
-    """Save ``figure`` as a PNG at ``path`` through a temporary file and a rename (never half a file)."""
-    directory = osp.dirname(osp.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    handle, tmp_path = tempfile.mkstemp(prefix=osp.basename(path) + '.', suffix='.tmp.png', dir=directory)
-    os.close(handle)
-    try:
-        FigureCanvasAgg(figure).print_png(tmp_path)
-        os.replace(tmp_path, path)
-    finally:
-        if osp.exists(tmp_path):
-            os.remove(tmp_path)
+def logged_keys(runs: Dict[str, Tuple[Records, Records]]) -> List[str]:
+    """Every numeric key any run logged (training and validation), ``iter`` / ``step`` excluded."""
+    keys = set()
+    for train, val in runs.values():
+        for record in train + val:
+            keys.update(key for key, value in record.items() if isinstance(value, (int, float)))
+    return sorted(keys - {'iter', 'step'})
+
+
+def plot_keys(runs: Dict[str, Tuple[Records, Records]], keys: Sequence[str], out: str,
+              title: str = None) -> List[str]:
+    """One subplot per key, one line per run, against iteration; the PNG is written atomically.
+
+    Returns:
+        The plotted series names (``run: key``).
+
+    Raises:
+        ValueError: a key no run logged (the message lists the keys that exist).
+    """
+    available = logged_keys(runs)
+    missing = [key for key in keys if key not in available]
+    if missing:
+        raise ValueError(f'no run logged {missing}; logged keys: {available}')
+    columns = min(3, len(keys))
+    rows = math.ceil(len(keys) / columns)
+    figure = Figure(figsize=(5.2 * columns, 3.8 * rows), dpi=100)
+    plotted = []
+    for index, key in enumerate(keys):
+        axes = figure.add_subplot(rows, columns, index + 1)
+        for name, (train, val) in runs.items():
+            is_val = any(key in r for r in val)
+            points = [(r['iter'], r[key]) for r in (val if is_val else train)
+                      if isinstance(r.get(key), (int, float)) and not math.isnan(r[key])]
+            if points:
+                axes.plot(*zip(*points), marker='o' if is_val else None, label=name)
+                plotted.append(f'{name}: {key}')
+        axes.set_title(key)
+        axes.set_xlabel('iteration')
+        axes.grid(alpha=0.3)
+        if axes.get_lines():
+            axes.legend(fontsize=8)
+    if title:
+        figure.suptitle(title)
+    figure.tight_layout()
+    write_figure_atomic(out, figure)
+    return plotted
+
+
+def train_time_summary(train: Records) -> Dict[str, float]:
+    """Seconds per iteration from the ``time`` / ``data_time`` mmengine logs (each a window average).
+
+    Returns:
+        ``last_iter``, ``mean_s_per_iter`` (over the logged windows, the first one left out when there are
+        several: it carries start-up), ``std_s_per_iter``, ``slowest_s_per_iter`` / ``fastest_s_per_iter``
+        with their ``*_iter``, ``mean_data_s_per_iter`` and ``estimated_hours`` (mean x last iteration).
+
+    Raises:
+        ValueError: no training record carries ``time``.
+    """
+    timed = [r for r in train if isinstance(r.get('time'), (int, float))]
+    if not timed:
+        raise ValueError('no training record has a "time" entry (is the IterTimerHook in default_hooks?)')
+    steady = timed[1:] if len(timed) > 1 else timed
+    times = [r['time'] for r in steady]
+    mean = sum(times) / len(times)
+    slowest, fastest = max(steady, key=lambda r: r['time']), min(steady, key=lambda r: r['time'])
+    data = [r['data_time'] for r in steady if isinstance(r.get('data_time'), (int, float))]
+    last_iter = int(timed[-1]['iter'])
+    return dict(last_iter=last_iter, mean_s_per_iter=mean,
+                std_s_per_iter=math.sqrt(sum((t - mean) ** 2 for t in times) / len(times)),
+                slowest_s_per_iter=slowest['time'], slowest_iter=int(slowest['iter']),
+                fastest_s_per_iter=fastest['time'], fastest_iter=int(fastest['iter']),
+                mean_data_s_per_iter=sum(data) / len(data) if data else float('nan'),
+                estimated_hours=mean * last_iter / 3600.0)
+
+
+def format_summary(name: str, summary: Dict[str, float]) -> str:
+    """One line on the training time of run ``name`` from its :func:`train_time_summary`."""
+    return (f'{name}: {summary["last_iter"]} iterations, {summary["mean_s_per_iter"]:.3f} s/iter '
+            f'(std {summary["std_s_per_iter"]:.3f}; data {summary["mean_data_s_per_iter"]:.3f}), slowest '
+            f'{summary["slowest_s_per_iter"]:.3f} at iter {summary["slowest_iter"]}, fastest '
+            f'{summary["fastest_s_per_iter"]:.3f} at iter {summary["fastest_iter"]}; about '
+            f'{summary["estimated_hours"]:.2f} h of training')

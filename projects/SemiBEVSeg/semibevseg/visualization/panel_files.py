@@ -3,8 +3,9 @@ import os
 import os.path as osp
 import uuid
 
-import cv2
 import numpy as np
+
+from .. import fileio
 
 
 def ensure_writable_dir(path: str, what: str) -> None:
@@ -24,16 +25,11 @@ def ensure_writable_dir(path: str, what: str) -> None:
 
 
 def write_image_atomic(path: str, rgb: np.ndarray) -> None:
-    """Write an ``H x W x 3`` RGB uint8 image so that ``path`` is either absent or complete."""
-    tmp = f'{path}.{uuid.uuid4().hex}.tmp'
-    ext = osp.splitext(path)[1] or '.png'
-    ok, encoded = cv2.imencode(ext, np.ascontiguousarray(rgb[..., ::-1]))
-    if not ok:
-        raise OSError(f'could not encode {path}')
-    try:
-        with open(tmp, 'wb') as handle:
-            handle.write(encoded.tobytes())
-        os.replace(tmp, path)
-    finally:
-        if osp.exists(tmp):
-            os.remove(tmp)
+    """Write an ``H x W x 3`` RGB uint8 image so that ``path`` holds its previous content or the whole image.
+
+    RGB is the drawing functions' channel order; the format follows the extension (PNG without one).
+
+    Raises:
+        OSError: the image cannot be encoded, or the write failed (see :func:`...fileio.open_atomic`).
+    """
+    fileio.write_image_atomic(path, rgb, rgb=True)

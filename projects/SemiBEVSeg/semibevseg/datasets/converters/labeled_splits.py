@@ -3,7 +3,8 @@ import math
 import os.path as osp
 from typing import Dict, List, Sequence
 
-from ..info_files import load_info_file, write_json_atomic
+from ...fileio import write_json_atomic
+from ..info_files import load_info_file
 
 KEYFRAMES_PER_SCENE = 40  # nuScenes scenes hold ~40 keyframes (20 s at 2 Hz)
 

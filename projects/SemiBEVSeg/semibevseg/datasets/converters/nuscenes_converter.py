@@ -17,9 +17,9 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from ...fileio import write_bytes_atomic
+from ...fileio import write_bytes_atomic, write_json_atomic
 from ...structures import BEV_CLASSES, BEVGrid
-from ..info_files import LABEL_STAMP_NAME, label_stamp, write_json_atomic
+from ..info_files import LABEL_STAMP_NAME, label_stamp
 from .bev_label_renderer import LABEL_PROTOCOLS, BEVLabelRenderer, CameraLabelInputs
 from .png_writer import encode_uint16_png
 from .map_layers import MapLayerGeometry, map_expansion_path

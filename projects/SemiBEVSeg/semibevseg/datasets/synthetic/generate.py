@@ -17,13 +17,13 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from ...fileio import write_bytes_atomic
 from .renderer import CameraRays, encode_jpeg, render_camera
 from .lidar import cast_sweep
 from .sensors import IMAGE_HEIGHT, IMAGE_WIDTH
 from .tables import LidarStats, build_tables, map_filename
 from .world import SyntheticWorld, WorldConfig
-from .writer import (atomic_write_bytes, atomic_write_json, atomic_write_png, map_expansion_json,
-                     remove_temporaries, write_tables)
+from .writer import atomic_write_json, atomic_write_png, map_expansion_json, remove_temporaries, write_tables
 
 DEFAULT_SCENES = 8
 DEFAULT_SAMPLES_PER_SCENE = 20
@@ -71,10 +71,10 @@ def _render_keyframe(task: Tuple[int, int]) -> Tuple[Tuple[int, int], List[int],
         path = os.path.join(_OUT_DIR, world.filename(scene_index, keyframe, calibration.channel))
         if calibration.is_camera:
             rays = _camera_rays(calibration.intrinsics)
-            atomic_write_bytes(path, encode_jpeg(render_camera(rays, sensor_to_map, ground, boxes, colours)))
+            write_bytes_atomic(path, encode_jpeg(render_camera(rays, sensor_to_map, ground, boxes, colours)))
         else:
             sweep = cast_sweep(sensor_to_map, ground, boxes)
-            atomic_write_bytes(path, sweep.points.tobytes())
+            write_bytes_atomic(path, sweep.points.tobytes())
     return (scene_index, keyframe), indices, sweep.box_points, sweep.box_rays
 
 
@@ -212,7 +212,7 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
     write_tables(table_root, tables)
     split = scene_split([world.scene_name(s) for s in range(num_scenes)], val_scenes, test_scenes)
     split_path = os.path.join(out_dir, SPLIT_FILENAME)
-    atomic_write_bytes(split_path, json.dumps(split, indent=2).encode())
+    write_bytes_atomic(split_path, json.dumps(split, indent=2).encode())
     return dict(dataroot=os.path.abspath(out_dir), version=version, seed=seed, locations=list(world.layouts),
                 counts={name: len(records) for name, records in tables.items()},
                 split={name: len(names) for name, names in split.items()}, split_file=split_path)

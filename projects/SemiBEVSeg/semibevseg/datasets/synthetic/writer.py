@@ -1,4 +1,4 @@
-"""Writing the dataroot: atomic files, the map-expansion JSON, the semantic prior and the 13 tables."""
+"""Writing the dataroot: the map-expansion JSON, the semantic prior and the 13 tables, each file atomically."""
 import hashlib
 import json
 import os
@@ -11,6 +11,7 @@ import numpy as np
 from pyquaternion import Quaternion
 from shapely.geometry import Polygon
 
+from ...fileio import TEMPORARY_NAME, write_bytes_atomic, write_image_atomic
 from .layout import WorldLayout
 
 MAP_EXPANSION_VERSION = '1.3'
@@ -25,44 +26,31 @@ def make_token(seed: int, *parts: object) -> str:
     return hashlib.md5('/'.join(str(p) for p in (seed,) + parts).encode()).hexdigest()
 
 
-def atomic_write_bytes(path: str, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file and ``os.replace`` (never a half-written file)."""
-    directory = os.path.dirname(path)
-    if directory:
-        os.makedirs(directory, exist_ok=True)
-    temporary = f'{path}.tmp-{os.getpid()}'
-    with open(temporary, 'wb') as handle:
-        handle.write(data)
-    os.replace(temporary, path)
-
-
 def atomic_write_json(path: str, obj: object) -> None:
     """JSON (compact, key order as built) written atomically."""
-    atomic_write_bytes(path, json.dumps(obj, separators=(',', ':')).encode())
+    write_bytes_atomic(path, json.dumps(obj, separators=(',', ':')).encode())
 
 
 def atomic_write_png(path: str, image: np.ndarray) -> None:
-    """A PNG written atomically with fixed compression (deterministic bytes)."""
-    ok, buffer = cv2.imencode('.png', image, [cv2.IMWRITE_PNG_COMPRESSION, 6])
-    if not ok:
-        raise RuntimeError(f'cv2.imencode failed to encode {path}')
-    atomic_write_bytes(path, buffer.tobytes())
+    """A ``.png`` file written atomically with fixed compression (deterministic bytes)."""
+    write_image_atomic(path, image, params=(cv2.IMWRITE_PNG_COMPRESSION, 6))
 
 
-_TEMPORARY_NAME = re.compile(r'\.(tmp|old)-\d+$')
+# The staging and replaced table directories of write_tables (suffixed with the writing process's id).
+_TEMPORARY_DIRECTORY_NAME = re.compile(r'\.(tmp|old)-\d+$')
 
 
 def remove_temporaries(root: str) -> int:
-    """Delete the temporary files and directories an interrupted run left under ``root``; return how many."""
+    """Delete the temporary files and directories a killed run left under ``root``; return how many."""
     removed = 0
     for directory, subdirectories, files in os.walk(root):
         for name in list(subdirectories):
-            if _TEMPORARY_NAME.search(name):
+            if _TEMPORARY_DIRECTORY_NAME.search(name):
                 shutil.rmtree(os.path.join(directory, name))
                 subdirectories.remove(name)
                 removed += 1
         for name in files:
-            if _TEMPORARY_NAME.search(name):
+            if TEMPORARY_NAME.search(name):
                 os.remove(os.path.join(directory, name))
                 removed += 1
     return removed

@@ -1,8 +1,5 @@
 """``tools/test.py --out``: the predictions of every test sample, pickled, as mmdet's ``DumpDetResults`` does."""
-import os
-import os.path as osp
 import pickle
-import uuid
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
@@ -10,6 +7,8 @@ import torch
 from mmdet3d.registry import METRICS
 from mmengine.evaluator import BaseMetric
 from mmengine.logging import print_log
+
+from ...fileio import open_atomic
 
 PICKLE_SUFFIXES = ('.pkl', '.pickle')
 
@@ -96,15 +95,8 @@ class DumpBEVSegPredictions(BaseMetric):
         """Write all predictions (rank 0 only; mmengine calls this there) and return no metric."""
         class_names = self.class_names or tuple((self.dataset_meta or {}).get('classes', ()))
         content = dict(format=self.FORMAT, class_names=list(class_names), predictions=results)
-        directory = osp.dirname(osp.abspath(self.out_file_path))
-        os.makedirs(directory, exist_ok=True)
-        tmp = osp.join(directory, f'.{osp.basename(self.out_file_path)}.{uuid.uuid4().hex}.tmp')
-        try:
-            with open(tmp, 'wb') as handle:
-                pickle.dump(content, handle, protocol=pickle.HIGHEST_PROTOCOL)
-            os.replace(tmp, self.out_file_path)
-        finally:
-            if osp.exists(tmp):
-                os.remove(tmp)
+        # Streamed: the pickled predictions can be as large as the results held in memory.
+        with open_atomic(self.out_file_path) as stream:
+            pickle.dump(content, stream, protocol=pickle.HIGHEST_PROTOCOL)
         print_log(f'wrote the predictions of {len(results)} samples to {self.out_file_path}', logger='current')
         return {}

@@ -1,0 +1,6 @@
+"""Analysis: what the measuring tools (speed, complexity) share."""
+from .measurement import (NUSCENES_CAM_FRONT_K, NUSCENES_IMAGE_SIZE, build_config_model, config_input_size,
+                          scaled_cam_front_intrinsics)
+
+__all__ = ['NUSCENES_CAM_FRONT_K', 'NUSCENES_IMAGE_SIZE', 'build_config_model', 'config_input_size',
+           'scaled_cam_front_intrinsics']
