@@ -8,7 +8,7 @@ thread), for each rotation mode:
 - ``config``: the config's own ConjointRotation (p = 0.5);
 - ``on``: every sample rotated (p = 1), after the resize to the network input;
 - ``full-res-every``: every sample warped at the original 1600 x 900 before the resize, the way
-  Semi-BEVseg's dataset warps (the reference point of the >= 2x target in DESIGN.md section 11).
+  Semi-BEVseg's dataset warps (the reference point of the >= 2x target in docs/performance_targets.md).
 
 Prints one JSON document (and writes it with ``--out``).
 

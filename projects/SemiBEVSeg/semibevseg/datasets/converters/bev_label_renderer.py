@@ -1,6 +1,6 @@
 """Render one camera's PON-protocol BEV label from map polygons, boxes and one lidar sweep.
 
-Geometry (DESIGN.md section 4/5): the BEV plane is the camera's x-z plane; with
+Geometry (docs/architecture.md, docs/data_protocol.md): the BEV plane is the camera's x-z plane; with
 ``T = ego_pose(cam) @ calibrated_sensor(cam)`` (camera -> map), ``T[[0, 1, 3]][:, [0, 2, 3]]`` maps
 camera ``(x, z, 1)`` to map ``(x, y, 1)``, and ``BEVGrid.bev_to_camera_affine()`` maps continuous cell
 coordinates ``(col, row, 1)`` to camera ``(x, z, 1)``.
