@@ -1,6 +1,8 @@
 from .bev_grid import BEVGrid, flip_bev
 from .camera_geometry import (check_intrinsics, feature_centre_pixel, flip_intrinsics, pixel_to_feature,
                               project_to_image, scale_intrinsics, yaw_homography, yaw_rotation)
+from .bev_rotation import bev_rotation_matrix, bev_rotation_sources, rotate_bev_label, warp_bev_maps
+from .cv2_pixels import CONTINUOUS_TO_CV2, homography_to_cv2
 from .bev_labels import (BEV_CLASS_PRIORS, BEV_CLASSES, BOX_CLASSES, INVALID_BIT, MAP_LAYERS, NUM_BEV_CLASSES,
                          decode_bev_label, encode_bev_label)
 
@@ -10,3 +12,5 @@ __all__ = [
     'yaw_homography', 'yaw_rotation', 'BEV_CLASSES', 'BEV_CLASS_PRIORS', 'BOX_CLASSES', 'MAP_LAYERS', 'INVALID_BIT', 'NUM_BEV_CLASSES', 'decode_bev_label',
     'encode_bev_label'
 ]
+__all__ += ['bev_rotation_matrix', 'bev_rotation_sources', 'rotate_bev_label', 'warp_bev_maps', 'CONTINUOUS_TO_CV2',
+            'homography_to_cv2']

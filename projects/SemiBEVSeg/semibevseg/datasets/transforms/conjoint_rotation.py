@@ -8,12 +8,9 @@ from mmcv.transforms import BaseTransform
 from mmcv.transforms.utils import cache_randomness
 from mmdet3d.registry import TRANSFORMS
 
-from ...structures import BEVGrid, check_intrinsics, yaw_homography, yaw_rotation
+from ...structures import BEVGrid, check_intrinsics, homography_to_cv2, rotate_bev_label, yaw_homography
 
 BORDER_MODES = {'replicate': cv2.BORDER_REPLICATE, 'zero': cv2.BORDER_CONSTANT, 'reflect': cv2.BORDER_REFLECT}
-
-# cv2 puts pixel centres on integers, the project on i + 0.5 (architecture.md): u_cv2 = u - 0.5.
-_CONTINUOUS_TO_CV2 = np.array([[1.0, 0.0, -0.5], [0.0, 1.0, -0.5], [0.0, 0.0, 1.0]])
 
 
 def warp_image_by_yaw(img: np.ndarray, cam2img: np.ndarray, alpha: float,
@@ -31,44 +28,12 @@ def warp_image_by_yaw(img: np.ndarray, cam2img: np.ndarray, alpha: float,
         continuous original pixels to continuous rotated pixels.
     """
     homography = yaw_homography(cam2img, alpha)
-    homography_cv2 = _CONTINUOUS_TO_CV2 @ homography @ np.linalg.inv(_CONTINUOUS_TO_CV2)
     height, width = img.shape[:2]
-    warped = cv2.warpPerspective(img, homography_cv2, (width, height), flags=cv2.INTER_LINEAR,
+    warped = cv2.warpPerspective(img, homography_to_cv2(homography), (width, height), flags=cv2.INTER_LINEAR,
                                  borderMode=BORDER_MODES[border_mode], borderValue=0)
     if warped.ndim < img.ndim:  # cv2 drops a trailing channel axis of size 1
         warped = warped[..., None]
     return warped, homography
-
-
-def rotate_bev_label(labels: np.ndarray, valid: np.ndarray, alpha: float,
-                     grid: BEVGrid) -> Tuple[np.ndarray, np.ndarray]:
-    """BEV label in the frame of the camera yawed by ``alpha`` (rotation about the camera origin).
-
-    Each output cell takes the label of the input cell containing the pre-image of its centre (nearest);
-    cells whose pre-image lies outside the grid are invalid and carry no class.
-
-    Args:
-        labels: ``C x Z x X`` boolean class masks.
-        valid: ``Z x X`` boolean validity.
-        alpha: Yaw in radians (:func:`yaw_rotation` convention).
-        grid: The grid both maps live on.
-
-    Returns:
-        ``(labels, valid)`` rotated, same shapes and dtype.
-    """
-    x_out, z_out = grid.cell_centres()
-    # R maps original camera points to the yawed frame; its x-z block transposed maps them back.
-    rotation_xz = yaw_rotation(alpha)[np.ix_([0, 2], [0, 2])]
-    x_src = rotation_xz[0, 0] * x_out + rotation_xz[1, 0] * z_out
-    z_src = rotation_xz[0, 1] * x_out + rotation_xz[1, 1] * z_out
-    col, row = grid.metric_to_cell(x_src, z_src)
-    col, row = np.floor(col).astype(np.int64), np.floor(row).astype(np.int64)
-    inside = (col >= 0) & (col < grid.num_cols) & (row >= 0) & (row < grid.num_rows)
-    source = np.where(inside, row * grid.num_cols + col, 0).ravel()
-    # One flat gather per map (about twice as fast as fancy indexing with row and column arrays).
-    rotated_labels = np.take(labels.reshape(labels.shape[0], -1), source, axis=1).reshape(labels.shape)
-    rotated_valid = np.take(valid.ravel(), source).reshape(valid.shape)
-    return rotated_labels & inside[None], rotated_valid & inside
 
 
 def rescale_homography(homography: np.ndarray, from_shape: Tuple[int, int],

@@ -3,11 +3,10 @@ import math
 from typing import Tuple
 
 import torch
-import torch.nn.functional as F
 from mmdet3d.registry import MODELS
 from torch import nn
 
-from ...structures import BEVGrid
+from ...structures import BEVGrid, bev_rotation_matrix, warp_bev_maps
 
 
 @MODELS.register_module()
@@ -45,8 +44,7 @@ class BEVSpaceAugmentation(nn.Module):
         """``B x 2 x 2`` matrices ``A = F R`` (rotation as :func:`yaw_rotation`'s x-z block, then mirror)."""
         rotate = torch.rand(batch_size, device=device) < self.rotate_prob
         angle = (2 * torch.rand(batch_size, device=device) - 1) * math.radians(self.rotate_range) * rotate
-        cos, sin = torch.cos(angle), torch.sin(angle)
-        matrices = torch.stack([torch.stack([cos, -sin], -1), torch.stack([sin, cos], -1)], -2)
+        matrices = bev_rotation_matrix(angle)
         flip = torch.rand(batch_size, device=device) < self.flip_prob
         mirror = torch.ones(batch_size, 2, device=device)
         mirror[:, 0] = torch.where(flip, -1.0, 1.0)
@@ -65,22 +63,7 @@ class BEVSpaceAugmentation(nn.Module):
             ``(warped, inside)``: ``B x C x Z x X`` and the ``B x 1 x Z x X`` bool mask of cells whose
             source lies on the grid.
         """
-        rows, cols = bev.shape[-2:]
-        grid = self.bev_grid
-        resolution = (grid.x_max - grid.x_min) / cols
-        if abs((grid.z_max - grid.z_min) / resolution - rows) > 1e-6:
-            raise ValueError(f'BEVSpaceAugmentation: a {rows} x {cols} map does not tile the grid '
-                             f'{grid.to_dict()} with square cells')
-        # Sampling locations in float64: float32 metres put centres ~1e-5 cells off.
-        x, z = grid.with_resolution(resolution).cell_centres_tensor(bev.device, torch.float64)
-        points = torch.stack([x, z], -1).view(1, rows * cols, 2)
-        source = points @ matrices.to(torch.float64)  # row vectors: p A = (A^T p^T)^T
-        grid_x = 2 * (source[..., 0] - grid.x_min) / (grid.x_max - grid.x_min) - 1
-        grid_z = 2 * (source[..., 1] - grid.z_min) / (grid.z_max - grid.z_min) - 1
-        sampling = torch.stack([grid_x, grid_z], -1).view(-1, rows, cols, 2)
-        warped = F.grid_sample(bev, sampling.to(bev.dtype), mode=mode, padding_mode='zeros', align_corners=False)
-        inside = ((grid_x.abs() <= 1) & (grid_z.abs() <= 1)).view(-1, 1, rows, cols)
-        return warped, inside
+        return warp_bev_maps(bev, matrices, self.bev_grid, mode)
 
     def warp_labels(self, labels: torch.Tensor, valid: torch.Tensor,
                     matrices: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
