@@ -1,4 +1,4 @@
-"""TwoNetworkSegmentor: predict_on picks the predicting network, bad names are refused, checkpoints load or warm-start."""
+"""TwoNetworkSegmentor: predict_on picks the predicting network, bad names are refused, checkpoints warm-start."""
 from typing import Dict, List, Optional, Tuple
 
 import pytest

@@ -1,5 +1,5 @@
 """Monocular BEV segmentor: image backbone + neck -> view transformer -> BEV decoder -> multi-label head."""
-from typing import Dict, List, Optional, Sequence, Tuple, Union
+from typing import Dict, List, Optional, Tuple, Union
 
 import numpy as np
 import torch
