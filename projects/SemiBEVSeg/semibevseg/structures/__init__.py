@@ -1,6 +1,7 @@
 from .bev_grid import BEVGrid, flip_bev
 from .camera_geometry import (check_intrinsics, feature_centre_pixel, flip_intrinsics, pixel_to_feature,
-                              project_to_image, scale_intrinsics, yaw_homography, yaw_rotation)
+                              scale_intrinsics, yaw_homography, yaw_rotation)
+from .pinhole_projection import bev_plane_points, field_of_view_mask, project_to_image
 from .bev_rotation import bev_rotation_matrix, bev_rotation_sources, rotate_bev_label, warp_bev_maps
 from .cv2_pixels import CONTINUOUS_TO_CV2, homography_to_cv2
 from .bev_labels import (BEV_CLASS_PRIORS, BEV_CLASSES, BOX_CLASSES, INVALID_BIT, MAP_LAYERS, NUM_BEV_CLASSES,
@@ -8,9 +9,8 @@ from .bev_labels import (BEV_CLASS_PRIORS, BEV_CLASSES, BOX_CLASSES, INVALID_BIT
 
 __all__ = [
     'BEVGrid', 'flip_bev', 'check_intrinsics', 'feature_centre_pixel', 'flip_intrinsics', 'pixel_to_feature',
-    'project_to_image', 'scale_intrinsics',
-    'yaw_homography', 'yaw_rotation', 'BEV_CLASSES', 'BEV_CLASS_PRIORS', 'BOX_CLASSES', 'MAP_LAYERS', 'INVALID_BIT', 'NUM_BEV_CLASSES', 'decode_bev_label',
-    'encode_bev_label'
+    'scale_intrinsics', 'yaw_homography', 'yaw_rotation', 'bev_plane_points', 'field_of_view_mask',
+    'project_to_image', 'bev_rotation_matrix', 'bev_rotation_sources', 'rotate_bev_label', 'warp_bev_maps',
+    'CONTINUOUS_TO_CV2', 'homography_to_cv2', 'BEV_CLASSES', 'BEV_CLASS_PRIORS', 'BOX_CLASSES', 'MAP_LAYERS',
+    'INVALID_BIT', 'NUM_BEV_CLASSES', 'decode_bev_label', 'encode_bev_label'
 ]
-__all__ += ['bev_rotation_matrix', 'bev_rotation_sources', 'rotate_bev_label', 'warp_bev_maps', 'CONTINUOUS_TO_CV2',
-            'homography_to_cv2']

@@ -94,13 +94,6 @@ def yaw_homography(K: np.ndarray, alpha: float) -> np.ndarray:
     return K @ yaw_rotation(alpha) @ np.linalg.inv(K)
 
 
-def project_to_image(K: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Project ``N x 3`` camera-frame points to ``N x 2`` continuous pixel coordinates."""
-    K = np.asarray(K, dtype=np.float64)[:3, :3]
-    uvw = np.asarray(points, dtype=np.float64) @ K.T
-    return uvw[:, :2] / uvw[:, 2:3]
-
-
 def feature_centre_pixel(index: Union[float, ArrayLike], stride: int) -> Union[float, ArrayLike]:
     """Continuous input pixel ``s * index + 0.5`` on which feature column (or row) ``index`` is computed.
 

@@ -1,5 +1,5 @@
 from .bev_label_renderer import (LABEL_PROTOCOLS, BEVLabelRenderer, CameraLabelInputs, bev_plane_affine,
-                                 field_of_view_mask, OcclusionRays, transform_points)
+                                 OcclusionRays, transform_points)
 from .labeled_splits import label_ratio_name, labeled_keyframes, split_labeled
 from .map_layers import LayerPolygons, MapLayerGeometry, map_expansion_path
 from .nuscenes_converter import (LABEL_DIR_NAME, camera_label_inputs, convert_nuscenes, info_file_path,
@@ -10,8 +10,8 @@ from .nuscenes_inputs import (box_bottom_footprints, check_nuscenes_dataroot, lo
 from .polygon_fill import fill_convex_pon, fill_rings_exact
 
 __all__ = [
-    'LABEL_PROTOCOLS', 'BEVLabelRenderer', 'CameraLabelInputs', 'bev_plane_affine', 'field_of_view_mask',
-    'OcclusionRays', 'transform_points', 'label_ratio_name', 'labeled_keyframes', 'split_labeled',
+    'LABEL_PROTOCOLS', 'BEVLabelRenderer', 'CameraLabelInputs', 'bev_plane_affine', 'OcclusionRays',
+    'transform_points', 'label_ratio_name', 'labeled_keyframes', 'split_labeled',
     'LayerPolygons', 'MapLayerGeometry', 'map_expansion_path', 'LABEL_DIR_NAME', 'camera_label_inputs',
     'convert_nuscenes', 'info_file_path', 'write_png_atomic', 'encode_uint16_png', 'box_bottom_footprints',
     'check_nuscenes_dataroot',

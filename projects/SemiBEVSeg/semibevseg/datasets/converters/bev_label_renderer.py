@@ -12,7 +12,8 @@ import numpy as np
 from shapely.affinity import affine_transform
 from shapely.geometry import box
 
-from ...structures import INVALID_BIT, NUM_BEV_CLASSES, BEVGrid, encode_bev_label
+from ...structures import (INVALID_BIT, NUM_BEV_CLASSES, BEVGrid, bev_plane_points, encode_bev_label,
+                           field_of_view_mask)
 from .map_layers import MapLayerGeometry
 from .polygon_fill import fill_convex_pon, fill_rings_exact
 
@@ -49,29 +50,6 @@ class CameraLabelInputs:
 def bev_plane_affine(cam_to_map: np.ndarray) -> np.ndarray:
     """3 x 3 affine camera ``(x, z, 1)`` -> map ``(x, y, 1)`` (PON's ``T[[0, 1, 3]][:, [0, 2, 3]]``)."""
     return np.asarray(cam_to_map, dtype=np.float64)[[0, 1, 3]][:, [0, 2, 3]]
-
-
-def field_of_view_mask(cam2img: np.ndarray, image_width, x_over_z: np.ndarray,
-                       right_open: bool = False) -> np.ndarray:
-    """Whether BEV points project inside the image horizontally: ``0 <= fx x / z + cx <= W``.
-
-    Args:
-        cam2img: ``... x 3 x 3`` intrinsics.
-        image_width: ``W`` per camera, shape ``...`` (continuous pixels: the image spans ``[0, W]``).
-        x_over_z: ``Z x X`` ratio ``x / z`` of the sample points (positive depth).
-        right_open: PON's test ``0 <= u < W``, evaluated as PON did (``u = x / z * fx + cx``); otherwise
-            the equivalent bounds ``-cx / fx <= x / z <= (W - cx) / fx`` (two comparisons per cell).
-
-    Returns:
-        ``... x Z x X`` bool.
-    """
-    K = np.asarray(cam2img, dtype=np.float64)
-    fx, cx = K[..., 0, 0, None, None], K[..., 0, 2, None, None]
-    width = np.asarray(image_width, dtype=np.float64)[..., None, None]
-    if right_open:
-        u = x_over_z * fx + cx
-        return (u >= 0) & (u < width)
-    return (x_over_z >= -cx / fx) & (x_over_z <= (width - cx) / fx)
 
 
 class OcclusionRays:
@@ -149,7 +127,7 @@ class BEVLabelRenderer:
             # PON samples cells at their near-left corners (np.arange(x1, x2, res)).
             z, x = np.meshgrid(grid.z_min + np.arange(grid.num_rows) * grid.resolution,
                                grid.x_min + np.arange(grid.num_cols) * grid.resolution, indexing='ij')
-        self._x_over_z = x / z
+        self._sample_points = bev_plane_points(x, z)  # Z x X x 3
         self._occlusion = OcclusionRays(grid, x, z, pon_rays=protocol == 'pon-convex')
 
     def render(self, inputs: CameraLabelInputs, cam_to_map: Optional[np.ndarray] = None,
@@ -210,7 +188,9 @@ class BEVLabelRenderer:
         points_t = np.ascontiguousarray(points.T)
         point_x = lidar_to_cam[:, 0, :3] @ points_t + lidar_to_cam[:, 0, 3:]
         point_z = lidar_to_cam[:, 2, :3] @ points_t + lidar_to_cam[:, 2, 3:]
-        unseen = ~field_of_view_mask(cam2img, image_width, self._x_over_z, right_open=self.protocol != 'exact')
+        # 'pon-convex': PON's right-open test 0 <= u < W, evaluated as PON's script did.
+        unseen = ~field_of_view_mask(cam2img[:, None, None], self._sample_points, image_width[:, None, None],
+                                     right_open=self.protocol != 'exact')
         unseen |= self._occlusion.mask(point_x, point_z)
         if self.protocol == 'exact':
             packed = self._fill_exact(geometry, inputs, cam_to_map)

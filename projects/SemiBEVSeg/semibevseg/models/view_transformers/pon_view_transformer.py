@@ -9,7 +9,7 @@ from mmdet3d.registry import MODELS
 from torch import nn
 
 from ..layers import ChannelsLastGroupNorm
-from ...structures import BEVGrid, pixel_to_feature
+from ...structures import BEVGrid, bev_plane_points, field_of_view_mask, pixel_to_feature, project_to_image
 from .base_view_transformer import BaseViewTransformer
 
 
@@ -102,13 +102,14 @@ class DenseTransformer(nn.Module):
         z_centres = layout.z_min + (torch.arange(layout.out_depth, dtype=torch.float64) + 0.5) * resolution
         self.register_buffer('x_centres', x_centres.to(torch.float64), persistent=False)
         self.register_buffer('z_centres', z_centres, persistent=False)
+        self.register_buffer('cell_points', bev_plane_points(self.x_centres, z_centres[:, None]), persistent=False)
 
     def crop_rows(self, cam2img: torch.Tensor) -> torch.Tensor:
         """First cropped feature row per sample.
 
-        The crop of ``in_height`` rows is centred on the feature row of ``v = y_mid * fy / z_min + cy``
-        input pixels (:func:`pixel_to_feature`: row ``i`` is computed at ``v = stride * i + 0.5``),
-        rounded to the nearest row boundary.
+        The crop of ``in_height`` rows is centred on the feature row of the pixel ``v`` on which the point
+        ``(0, y_mid, z_min)`` projects (:func:`project_to_image`; :func:`pixel_to_feature`: row ``i`` is
+        computed at ``v = stride * i + 0.5``), rounded to the nearest row boundary.
 
         Args:
             cam2img: ``B x 3 x 3`` intrinsics of the network input.
@@ -116,9 +117,8 @@ class DenseTransformer(nn.Module):
         Returns:
             ``B`` int64 index of the top cropped row (may be negative or past the bottom: zero padding).
         """
-        fy = cam2img[:, 1, 1].double()
-        cy = cam2img[:, 1, 2].double()
-        v_mid = pixel_to_feature(self.y_mid * fy / self.layout.z_min + cy, self.layout.stride)
+        centre = cam2img.new_tensor([0.0, self.y_mid, self.layout.z_min], dtype=torch.float64)
+        v_mid = pixel_to_feature(project_to_image(cam2img.double(), centre)[:, 1], self.layout.stride)
         return torch.floor(v_mid - self.layout.in_height / 2 + 0.5).long()
 
     def crop(self, feature: torch.Tensor, cam2img: torch.Tensor) -> torch.Tensor:
@@ -140,7 +140,7 @@ class DenseTransformer(nn.Module):
         return cropped * inside.view(batch, 1, -1, 1).to(feature.dtype)
 
     def image_columns(self, cam2img: torch.Tensor) -> torch.Tensor:
-        """Input pixel ``u = fx x / z + cx`` on which each BEV cell centre ``(x, z)`` of this band projects.
+        """Input pixel ``u = fx x / z + cx`` on which each BEV cell centre ``(x, 0, z)`` of this band projects.
 
         Args:
             cam2img: ``B x 3 x 3``.
@@ -148,9 +148,7 @@ class DenseTransformer(nn.Module):
         Returns:
             ``B x out_depth x X`` float64 continuous pixel coordinates.
         """
-        fx = cam2img[:, 0, 0].double().view(-1, 1, 1)
-        cx = cam2img[:, 0, 2].double().view(-1, 1, 1)
-        return fx * self.x_centres.view(1, 1, -1) / self.z_centres.view(1, -1, 1) + cx
+        return project_to_image(cam2img.double()[:, None, None], self.cell_points)[..., 0]
 
     def sampling_grid(self, cam2img: torch.Tensor, feature_width: int) -> torch.Tensor:
         """Normalised ``grid_sample`` locations of every BEV cell of this band in the polar feature.
@@ -211,8 +209,7 @@ class DenseTransformer(nn.Module):
         dtype = torch.promote_types(polar.dtype, torch.float32)
         grid = self.sampling_grid(cam2img, polar.shape[-1]).to(dtype)
         bev = F.grid_sample(polar.to(dtype), grid, mode='bilinear', padding_mode='border', align_corners=False)
-        u = self.image_columns(cam2img)
-        in_image = ((u >= 0) & (u <= img_width)).unsqueeze(1)  # B x 1 x D x X
+        in_image = field_of_view_mask(cam2img.double()[:, None, None], self.cell_points, img_width).unsqueeze(1)
         return (bev * in_image.to(dtype)).to(polar.dtype)
 
 

@@ -11,7 +11,7 @@ from typing import Sequence, Tuple
 
 import torch
 
-from ....structures import BEVGrid, pixel_to_feature
+from ....structures import BEVGrid, field_of_view_mask, pixel_to_feature, project_to_image
 
 
 def pillar_points(grid: BEVGrid, heights: Sequence[float], device: torch.device = torch.device('cpu'),
@@ -55,15 +55,9 @@ def project_pillar_points(points: torch.Tensor, cam2img: torch.Tensor, img_shape
     if len(img_shape) != 2 or min(img_shape) <= 0:
         raise ValueError(f'img_shape must be (H, W) with positive sizes, got {img_shape}')
     height, width = float(img_shape[0]), float(img_shape[1])
-    intrinsics = cam2img[:, :3, :3].to(points.dtype)
-    # Elementwise rather than einsum: under autocast a matmul would run in bfloat16 / float16 and put
-    # pixels several px off (5 px at 800 px wide).
-    homogeneous = (intrinsics[:, None, None] * points[None, :, :, None, :]).sum(-1)  # B x N x D x 3
-    depth = homogeneous[..., 2]
-    in_front = depth > min_depth
-    pixels = homogeneous[..., :2] / depth.clamp(min=min_depth).unsqueeze(-1)
-    inside = ((pixels >= 0) & (pixels <= pixels.new_tensor([width, height]))).all(dim=-1)
-    return pixels, in_front & inside
+    intrinsics = cam2img[:, None, None, :3, :3].to(points.dtype)  # B x 1 x 1 x 3 x 3, against N x D x 3
+    pixels = project_to_image(intrinsics, points, min_depth=min_depth)
+    return pixels, field_of_view_mask(intrinsics, points, width, height, min_depth=min_depth)
 
 
 def level_reference_points(pixels: torch.Tensor, spatial_shapes: torch.Tensor,
