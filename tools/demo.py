@@ -18,11 +18,11 @@ Examples:
     python tools/demo.py photos/ --calib calib/ CONFIG CHECKPOINT --out panels/
 """
 import argparse
+import io
 import json
 import os
 import os.path as osp
 import sys
-import tempfile
 from typing import Dict, List, Optional, Tuple
 
 sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
@@ -214,8 +214,8 @@ def check_output_folder(path: Optional[str], flag: str) -> None:
 # ------------------------------------------------------------------------------------------------- model
 def build_model(config_path: str, checkpoint_path: str, device: str, branch: Optional[str]):
     """The config's model with the checkpoint's weights (strict: every key and shape must match)."""
-    import torch
     from mmengine.registry import init_default_scope
+    from mmengine.runner.checkpoint import _load_checkpoint, _load_checkpoint_to_model
     from mmdet3d.registry import MODELS
     from projects.SemiBEVSeg.semibevseg.engine import load_config
 
@@ -229,13 +229,14 @@ def build_model(config_path: str, checkpoint_path: str, device: str, branch: Opt
     import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the project's modules)
     model = MODELS.build(cfg.model)
     try:
-        checkpoint = torch.load(checkpoint_path, map_location='cpu')
+        checkpoint = _load_checkpoint(checkpoint_path, map_location='cpu')
     except Exception as error:  # torch raises several types for a corrupt or foreign file
         raise DemoInputError(f'checkpoint {checkpoint_path!r} cannot be read: {error}') from None
     state_dict = checkpoint.get('state_dict', checkpoint) if isinstance(checkpoint, dict) else None
     if not isinstance(state_dict, dict):
         raise DemoInputError(f'checkpoint {checkpoint_path!r} holds no state_dict')
     check_state_dict(model, state_dict, config_path, checkpoint_path)
+    _load_checkpoint_to_model(model, checkpoint, strict=True)
     if branch is not None:
         if not hasattr(model, 'semi_test_cfg'):
             raise DemoInputError(f'--branch {branch} needs a semi-supervised config; {config_path!r} builds a '
@@ -245,22 +246,28 @@ def build_model(config_path: str, checkpoint_path: str, device: str, branch: Opt
 
 
 def check_state_dict(model, state_dict: Dict, config_path: str, checkpoint_path: str) -> None:
-    """Load ``state_dict`` into ``model``; a mismatch raises one message naming config, file and keys."""
+    """Refuse a ``state_dict`` that does not load strictly into ``model``: one message naming config, file, keys.
+
+    The entries the checkpoint cannot fill are those of the checkpoint-compatibility hook
+    (``checkpoint_mismatches``); the demo loads strictly, so checkpoint entries of no model entry (a leading
+    ``module.`` aside) are refused too.
+    """
+    from projects.SemiBEVSeg.semibevseg.engine import checkpoint_mismatches
+
     def examples(keys) -> str:
         keys = sorted(keys)
         return ', '.join(keys[:4]) + (f' (+{len(keys) - 4} more)' if len(keys) > 4 else '')
 
+    model_state = model.state_dict()
+    missing, wrong_shape = checkpoint_mismatches(model_state, state_dict)
+    unexpected = {key[len('module.'):] if key.startswith('module.') else key for key in state_dict} - set(model_state)
     problems = []
-    try:
-        result = model.load_state_dict(dict(state_dict), strict=False)
-    except RuntimeError as error:  # torch reports shape mismatches this way even with strict=False
-        sizes = [line.strip() for line in str(error).splitlines() if 'size mismatch' in line]
-        problems.append(f'{len(sizes)} tensors of different shape, e.g. {sizes[0] if sizes else error}')
-    else:
-        if result.missing_keys:
-            problems.append(f'{len(result.missing_keys)} weights missing: {examples(result.missing_keys)}')
-        if result.unexpected_keys:
-            problems.append(f'{len(result.unexpected_keys)} unexpected weights: {examples(result.unexpected_keys)}')
+    if wrong_shape:
+        problems.append(f'{len(wrong_shape)} tensors of different shape, e.g. {wrong_shape[0]}')
+    if missing:
+        problems.append(f'{len(missing)} weights missing: {examples(missing)}')
+    if unexpected:
+        problems.append(f'{len(unexpected)} unexpected weights: {examples(unexpected)}')
     if problems:
         raise DemoInputError(f'checkpoint {checkpoint_path!r} does not fit the model of config {config_path!r} '
                              f'(a checkpoint of another config?): ' + '; '.join(problems))
@@ -290,26 +297,9 @@ def predict(model, batch: Dict):
 
 def field_of_view(cfg, K: np.ndarray, width: int) -> np.ndarray:
     """``Z x X`` mask of label cells whose centre projects inside ``[0, W]`` horizontally (continuous pixels)."""
-    from projects.SemiBEVSeg.semibevseg.structures import BEVGrid, project_to_image
+    from projects.SemiBEVSeg.semibevseg.structures import BEVGrid, bev_plane_points, field_of_view_mask
     grid = BEVGrid(**(cfg.get('bev_grid') or {}))
-    x, z = grid.cell_centres()
-    points = np.stack([x.ravel(), np.zeros(x.size), z.ravel()], axis=1)
-    u = project_to_image(K, points)[:, 0].reshape(grid.shape)
-    return (u >= 0) & (u <= width)
-
-
-def write_atomic(path: str, write) -> None:
-    """Call ``write(tmp_path)`` then move the file into place, so a failure leaves no half-written output."""
-    directory = osp.dirname(osp.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    handle, tmp_path = tempfile.mkstemp(dir=directory, suffix=osp.splitext(path)[1])
-    os.close(handle)
-    try:
-        write(tmp_path)
-        os.replace(tmp_path, path)
-    finally:
-        if osp.exists(tmp_path):
-            os.remove(tmp_path)
+    return field_of_view_mask(K, bev_plane_points(*grid.cell_centres()), width)
 
 
 def render(cfg, model, batch: Dict, image_path: str, label_path: Optional[str]):
@@ -337,16 +327,13 @@ def render(cfg, model, batch: Dict, image_path: str, label_path: Optional[str]):
 def write_outputs(panel: np.ndarray, probs: np.ndarray, input_K: np.ndarray, out: str,
                   probs_out: Optional[str]) -> None:
     """The panel PNG (and the probabilities .npz), each written atomically."""
-    import cv2
+    from projects.SemiBEVSeg.semibevseg.fileio import write_bytes_atomic, write_image_atomic
 
-    def write_panel(tmp_path: str) -> None:
-        if not cv2.imwrite(tmp_path, panel[..., ::-1]):
-            raise OSError(f'cannot write {out}')
-
-    write_atomic(out, write_panel)
+    write_image_atomic(out, panel, rgb=True)
     if probs_out:
-        write_atomic(probs_out, lambda tmp_path: np.savez_compressed(
-            tmp_path, probs=probs.astype(np.float16), cam2img=input_K))
+        archive = io.BytesIO()
+        np.savez_compressed(archive, probs=probs.astype(np.float16), cam2img=input_K)
+        write_bytes_atomic(probs_out, archive.getvalue())
 
 
 def run_folder(args: argparse.Namespace) -> None:
