@@ -18,13 +18,9 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from collections import OrderedDict
-from typing import TYPE_CHECKING, Dict, List, NamedTuple, Optional, Sequence
-
-if TYPE_CHECKING:  # mmengine is imported once stage 1 has brought the stack up to date
-    from mmengine.config import Config
+from typing import Dict, List, NamedTuple, Optional, Sequence
 
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..'))
 LABEL_RATIO = '0.1'
@@ -262,7 +258,9 @@ class Quickstart:
 
     def write_configs(self) -> None:
         """One shortened config per run, written next to its outputs (the run can be repeated from it)."""
+        # Imported here: parsing the options and stage 1 need no stack (setup_env.sh may be installing it).
         from projects.SemiBEVSeg.semibevseg.experiments.config_derivation import derive_short_run_config
+        from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
 
         args = self.args
         for name in args.methods:
@@ -279,7 +277,8 @@ class Quickstart:
                                               cfg_options=cfg_options)
             except ValueError as error:
                 sys.exit(f'quickstart: error: deriving the {name} config: {error}')
-            write_config_atomic(cfg, self.config_path(name))
+            # The text Config.dump writes, replaced atomically: an interrupted write leaves no partial config.
+            write_text_atomic(self.config_path(name), cfg.pretty_text)
             print(f'    wrote {self.config_path(name)}: {args.iters} iterations, validation every '
                   f'{args.val_interval}, data from {self.data_root}')
 
@@ -351,20 +350,6 @@ def same_file_content(path: str, other: str) -> bool:
         return False
     with open(path, 'rb') as first, open(other, 'rb') as second:
         return first.read() == second.read()
-
-
-def write_config_atomic(cfg: 'Config', path: str) -> None:
-    """Dump a config to ``path`` through a temporary file, so an interrupted write leaves no partial config."""
-    directory = osp.dirname(osp.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    handle, tmp_path = tempfile.mkstemp(dir=directory, suffix='.py')
-    os.close(handle)
-    try:
-        cfg.dump(tmp_path)
-        os.replace(tmp_path, path)
-    finally:
-        if osp.exists(tmp_path):
-            os.remove(tmp_path)
 
 
 def fail(message: str, log_path: str, num_lines: int) -> None:

@@ -24,16 +24,13 @@ import os.path as osp
 import re
 import shutil
 import sys
-import tempfile
 from collections import OrderedDict
 from typing import Dict, List, Optional, Sequence
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..')))  # noqa: E402
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from projects.SemiBEVSeg.semibevseg.experiments.training_curves import (  # noqa: E402
-    load_scalars, miou_keys, plot_curves)
+from projects.SemiBEVSeg.semibevseg.experiments.training_curves import load_scalars, miou_keys, plot_curves
+from projects.SemiBEVSeg.semibevseg.fileio import write_image_atomic, write_json_atomic, write_text_atomic
 
 
 class ReportInputError(ValueError):
@@ -49,15 +46,6 @@ QUICKSTART_CONCLUSION = (
 
 def _finite_or_none(value: float) -> Optional[float]:
     return None if value is None or (isinstance(value, float) and math.isnan(value)) else float(value)
-
-
-def atomic_write_text(path: str, text: str) -> None:
-    directory = osp.dirname(osp.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    handle, tmp_path = tempfile.mkstemp(dir=directory)
-    with os.fdopen(handle, 'w') as stream:
-        stream.write(text)
-    os.replace(tmp_path, path)
 
 
 def read_test_metrics(path: str, class_names: Sequence[str]) -> Dict:
@@ -160,21 +148,9 @@ def draw_panels(runs: Dict[str, Dict], out_dir: str, num_panels: int) -> List[st
                                       predictions, title=f'val sample {index}: {sample.metainfo.get("camera", "")} '
                                       f'{sample.metainfo.get("sample_data_token", "")}')
         path = osp.join(out_dir, f'compare_{index:04d}.png')
-        _write_png(path, panel)
+        write_image_atomic(path, panel, rgb=True)
         written.append(path)
     return written
-
-
-def _write_png(path: str, rgb: np.ndarray) -> None:
-    import cv2
-    directory = osp.dirname(osp.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    handle, tmp_path = tempfile.mkstemp(dir=directory, suffix='.png')
-    os.close(handle)
-    if not cv2.imwrite(tmp_path, np.ascontiguousarray(rgb[..., ::-1])):
-        os.remove(tmp_path)
-        raise OSError(f'cannot write {path}')
-    os.replace(tmp_path, path)
 
 
 def copy_hook_panels(name: str, work_dir: str, out_dir: str) -> List[str]:
@@ -221,7 +197,7 @@ def build_report(run_args: List[List[str]], out_dir: str, num_panels: int, title
         report['mIoU_gain'] = runs[names[-1]]['test']['mIoU'] - runs[names[0]]['test']['mIoU']
     report['conclusion'] = QUICKSTART_CONCLUSION
     os.makedirs(out_dir, exist_ok=True)
-    atomic_write_text(osp.join(out_dir, 'iou_table.txt'), table + '\n')
+    write_text_atomic(osp.join(out_dir, 'iou_table.txt'), table + '\n')
     plot_curves(curves, osp.join(out_dir, 'training_curves.png'), title)
     panels = draw_panels(runs, osp.join(out_dir, 'panels'), num_panels) if num_panels > 0 else []
     hook_panels = [path for name, run in runs.items()
@@ -229,7 +205,7 @@ def build_report(run_args: List[List[str]], out_dir: str, num_panels: int, title
     report['files'] = dict(table='iou_table.txt', curves='training_curves.png',
                            panels=[osp.relpath(p, out_dir) for p in panels],
                            hook_panels=[osp.relpath(p, out_dir) for p in hook_panels])
-    atomic_write_text(osp.join(out_dir, 'metrics.json'), json.dumps(report, indent=2) + '\n')
+    write_json_atomic(osp.join(out_dir, 'metrics.json'), report, indent=2)
     print('Per-class IoU (%) on the validation split, final checkpoints' +
           (f' (gain: {names[-1]} - {names[0]})' if len(names) > 1 else ''))
     print(table)
