@@ -6,44 +6,16 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 
 import torch
 
-from .semi_run_config import REPO_ROOT, write_semi_run_config
+from .semi_run_config import REPO_ROOT, write_semi_run_config, write_sup_run_config
 
 MAX_ITERS = 3
 PREEMPTED_EXIT_STATUS = 75
-SUP_CPU_CONFIG = os.path.join(REPO_ROOT, 'configs', 'pon', 'pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py')
 # No checkpoint before the last iteration except the one the preemption saves.
 NO_PERIODIC_CHECKPOINTS = ['--cfg-options', 'default_hooks.checkpoint.interval=1000']
-
-
-def write_sup_run_config(path: str, converted: dict, max_iters: int) -> str:
-    """A child of the sup-only CPU config on the tiny converted world, 200 x 150 input, no workers."""
-    labeled = os.path.basename(converted['labeled_info'])
-    text = f'''
-    _base_ = [{SUP_CPU_CONFIG!r}]
-    data_root = {converted['data_root'] + '/'!r}
-    input_size = (200, 150)
-    train_pipeline = [dict(step, scale=input_size) if step['type'] == 'Resize3D' else step
-                      for step in _base_.train_pipeline]
-    train_dataloader = dict(num_workers=0, persistent_workers=False,
-                            dataset=dict(data_root=data_root, ann_file={labeled!r}, pipeline=train_pipeline))
-    val_dataloader = None
-    val_evaluator = None
-    val_cfg = None
-    test_dataloader = None
-    test_evaluator = None
-    test_cfg = None
-    train_cfg = dict(max_iters={max_iters}, val_interval={max_iters})
-    default_hooks = dict(logger=dict(interval=1), checkpoint=dict(interval=1, save_best=None))
-    visualizer = dict(vis_backends=[dict(type='LocalVisBackend')])
-    '''
-    with open(path, 'w') as handle:
-        handle.write(textwrap.dedent(text))
-    return path
 
 
 def train_command(config: str, work_dir: str, *extra: str) -> list:

@@ -4,7 +4,8 @@ import os.path as osp
 
 import pytest
 
-from projects.SemiBEVSeg.semibevseg.experiments.config_derivation import derive_short_run_config, scale_ema_horizon
+from projects.SemiBEVSeg.semibevseg.experiments.config_derivation import (
+    derive_short_run_config, scale_ema_horizon, set_input_size)
 
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
 
@@ -60,3 +61,13 @@ def test_a_constant_decay_mean_teacher_hook_is_scaled_the_same_way() -> None:
     other = dict(type='BEVSegVisualizationHook', interval=3)
     scale_ema_horizon(other, 10.0)
     assert other == dict(type='BEVSegVisualizationHook', interval=3)
+
+
+def test_input_size_reaches_every_resize_of_every_loader(data_root: str) -> None:
+    cfg = derive_short_run_config(SEMI_CONFIG, data_root, max_iters=20, val_interval=10)
+    loaders = [cfg.train_dataloader, cfg.val_dataloader, cfg.test_dataloader]
+    # Two labeled / unlabeled training sets, validation and test: one Resize3D each.
+    assert sum(set_input_size(loader, (200, 150)) for loader in loaders) == 4
+    datasets = [*cfg.train_dataloader.dataset.datasets, cfg.val_dataloader.dataset, cfg.test_dataloader.dataset]
+    scales = [step.scale for dataset in datasets for step in dataset.pipeline if step.type == 'Resize3D']
+    assert scales == [(200, 150)] * 4

@@ -7,7 +7,7 @@ the derived config must keep every ratio of the original schedule (lr step, EMA 
 import copy
 import json
 import os.path as osp
-from typing import Any, Optional
+from typing import Any, Optional, Tuple
 
 from mmengine.config import Config, ConfigDict
 
@@ -25,6 +25,27 @@ def replace_data_roots(node: Any, data_root: str) -> int:
     elif isinstance(node, (list, tuple)):
         for value in node:
             count += replace_data_roots(value, data_root)
+    return count
+
+
+def set_input_size(node: Any, scale: Tuple[int, int]) -> int:
+    """Set the ``scale`` of every ``Resize3D`` step below ``node``; returns how many were set.
+
+    Args:
+        node: A dataloader, dataset or pipeline of a config (a ``Config`` itself is no ``dict``: pass its
+            entries).
+        scale: The network input, ``(width, height)``.
+    """
+    count = 0
+    if isinstance(node, dict):
+        if node.get('type') == 'Resize3D':
+            node['scale'] = tuple(scale)
+            return 1
+        for value in node.values():
+            count += set_input_size(value, scale)
+    elif isinstance(node, (list, tuple)):
+        for value in node:
+            count += set_input_size(value, scale)
     return count
 
 
