@@ -6,9 +6,9 @@ thread), for each rotation mode:
 
 - ``off``: ConjointRotation with p = 0 (it returns the sample untouched);
 - ``config``: the config's own ConjointRotation (p = 0.5);
-- ``on``: every sample rotated (p = 1), after the resize to the network input;
-- ``full-res-every``: every sample warped at the original 1600 x 900 before the resize, the way
-  Semi-BEVseg's dataset warps (the reference point of the >= 2x target in docs/performance_targets.md).
+- ``on``: every sample rotated (p = 1) in the config's order: before the resize, at the original resolution
+  (the paper's order);
+- ``after-resize-every``: every sample rotated after the resize, at the network input size.
 
 Prints one JSON document (and writes it with ``--out``).
 
@@ -30,7 +30,7 @@ import torch
 from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
 
 DEFAULT_CONFIG = 'configs/semibevseg/semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py'
-MODES = ('off', 'config', 'on', 'full-res-every')
+MODES = ('off', 'config', 'on', 'after-resize-every')
 
 
 def parse_args(argv: List[str] = None) -> argparse.Namespace:
@@ -62,10 +62,10 @@ def pipeline_for_mode(pipeline: list, mode: str, config: str) -> list:
         rotation['prob'] = 0.0
     elif mode == 'on':
         rotation['prob'] = 1.0
-    elif mode == 'full-res-every':
+    elif mode == 'after-resize-every':
         resize = [i for i, step in enumerate(pipeline) if step['type'] == 'Resize3D']
-        if not resize or resize[0] > index:
-            raise ValueError(f'{config}: expected Resize3D before ConjointRotation')
+        if not resize or resize[0] < index:
+            raise ValueError(f'{config}: expected ConjointRotation before Resize3D')
         rotation['prob'] = 1.0
         pipeline.insert(resize[0], pipeline.pop(index))
     return pipeline
@@ -115,10 +115,8 @@ def main() -> None:
     for name, figures in (('', results), ('cpu_', cpu_results)):
         if 'off' in figures and 'on' in figures:
             report[f'{name}on_over_off'] = figures['on'] / figures['off']
-        if 'full-res-every' in figures:
-            for mode in ('config', 'on'):
-                if mode in figures:
-                    report[f'{name}{mode}_over_full_res_every'] = figures[mode] / figures['full-res-every']
+        if 'on' in figures and 'after-resize-every' in figures:
+            report[f'{name}after_resize_every_over_on'] = figures['after-resize-every'] / figures['on']
     text = json.dumps(report, indent=2)
     print(text)
     if args.out:
