@@ -1,12 +1,15 @@
 # Semi-BEVseg sized for a 2-core CPU on the synthetic world at 10 % labels: the method of
-# semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py with the CPU model of
-# configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py (ResNet-18, 400 x 300 input, half-width FPN,
-# quarter-width decoder, random init) and that config's schedule (2,000 iterations, Adam 1e-3, x0.5 at 1,500),
+# semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py with the CPU model and schedule of
+# configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py (../_base_/models/pon-cpu_r18-fpn.py at a 400 x 300
+# input; ../_base_/schedules/cpu-adam-lr1e-3_2k.py: 2,000 iterations, Adam 1e-3, x0.5 at 1,500),
 # so the two compare at equal iterations and equal labeled images per iteration. "1xb2": 2 labeled + 2
 # unlabeled images per iteration. This is not 25 epochs over the unlabeled set (576 synthetic unlabeled
 # images would make that 7,200 iterations); it is the CPU-sized comparison.
 # Data: configs/_base_/datasets/synthetic-nus-bevseg.py, then tools/misc/split_labeled.py --ratios 0.1.
-_base_ = ['./semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
+_base_ = [
+    './semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py', '../_base_/models/pon-cpu_r18-fpn.py',
+    '../_base_/schedules/cpu-adam-lr1e-3_2k.py'
+]
 
 data_root = 'data/synthetic-nuscenes/'
 batch_size = 4
@@ -30,28 +33,15 @@ train_dataloader = dict(
 val_dataloader = dict(batch_size=2, num_workers=2, dataset=dict(data_root=data_root, pipeline=test_pipeline))
 test_dataloader = val_dataloader
 
-model = dict(
-    segmentor=dict(
-        backbone=dict(depth=18, bn_checkpoint=None),
-        neck=dict(in_channels=[128, 256, 512], out_channels=128),
-        view_transformer=dict(in_channels=128, reference_focal_length=315.0),
-        decoder=dict(channels=32),
-        # The CPU sup-only config's losses (Dice + class-weighted BCE; see its comment), so the two compare.
-        head=dict(
-            in_channels=64,
-            class_priors='nuscenes',
-            loss=[dict(type='BEVDiceLoss', use_valid_mask=True), dict(type='ClassWeightedBCELoss')])))
+# The CPU sup-only config's model and losses, so the two compare.
+model = dict(segmentor=_base_.pon_cpu_r18_fpn)
 
-# bfloat16 autocast where the CPU has AMX / AVX512-BF16 (float32 otherwise; the log says which), see
-# docs/results.md for the speed and the float32-vs-bfloat16 accuracy comparison.
-optim_wrapper = dict(
-    type='MixedPrecisionOptimWrapper', dtype='auto', optimizer=dict(type='Adam', lr=1e-3),
-    clip_grad=dict(max_norm=10.0))
-param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=2000, milestones=[1500], gamma=0.5)]
-train_cfg = dict(max_iters=2000, val_interval=500)
+optim_wrapper = _base_.cpu_optim_wrapper
+param_scheduler = _base_.cpu_param_scheduler
+train_cfg = _base_.cpu_train_cfg
 default_hooks = dict(
     logger=dict(interval=10),
-    checkpoint=dict(interval=500, max_keep_ckpts=2))
+    checkpoint=dict(interval=_base_.cpu_val_interval, max_keep_ckpts=2))
 log_processor = dict(window_size=10)
 
 # The reference's EMA ramp (running mean of the student first), with its ceiling scaled to the short CPU
