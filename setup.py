@@ -35,6 +35,7 @@ setup(
         'tests': parse_requirements('tests'),
         'build': parse_requirements('build'),
         'mim': parse_requirements('mminstall'),
+        'lint': parse_requirements('lint'),
         'all': parse_requirements('runtime') + parse_requirements('tests'),
     },
 )

@@ -67,8 +67,8 @@ elif [[ "$action" == compile ]]; then
 fi
 echo "[setup] installing mmcv (${plan[flavour]} ops) from $cache"
 "${pip[@]}" "$cache"/mmcv-2.1.0-*.whl
-echo "[setup] installing the OpenMMLab stack"
-"${pip[@]}" -r requirements/runtime.txt -r requirements/tests.txt
+echo "[setup] installing the OpenMMLab stack, the test and the lint tools"
+"${pip[@]}" -r requirements/runtime.txt -r requirements/tests.txt -r requirements/lint.txt
 "${pip[@]}" --no-build-isolation --no-deps -e .
 "$venv/bin/python" -c "import mmcv.ops, mmdet3d.models, mmseg.models, nuscenes, projects.SemiBEVSeg.semibevseg"
 "$venv/bin/python" tools/misc/mmcv_build_plan.py --verify "${plan[cuda_ops]}"
