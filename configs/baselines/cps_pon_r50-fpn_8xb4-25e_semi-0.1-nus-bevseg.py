@@ -4,16 +4,10 @@
 # weight 1e-3). Data and schedule are Mean Teacher's (no conjoint rotation). network_1 is evaluated: it
 # starts from exactly the weights a sup-only run of the same seed starts from (network_2 via
 # --cfg-options model.semi_test_cfg.predict_on=network_2).
-_base_ = ['./mean-teacher_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
+_base_ = ['./mean-teacher_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py', '../_base_/models/cps.py']
 
-model = dict(
-    _delete_=True,
-    type='CPSSegmentor',
-    segmentor=_base_.model.segmentor,
-    data_preprocessor=_base_.model.data_preprocessor,
-    pseudo_label_loss=dict(type='BEVPseudoLabelLoss', threshold=0.5, criterion='bce', loss_weight=1e-3),
-    semi_train_cfg=dict(sup_weight=1.0),
-    semi_test_cfg=dict(predict_on='network_1'))
+model = dict(_base_.cps, _delete_=True, segmentor=_base_.model.segmentor,
+             data_preprocessor=_base_.model.data_preprocessor)
 
 custom_hooks = []
 val_cfg = dict(_delete_=True, type='ValLoop')

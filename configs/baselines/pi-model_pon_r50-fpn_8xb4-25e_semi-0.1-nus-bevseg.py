@@ -3,14 +3,9 @@
 # MSE between the two probability maps (the flipped one mirrored back), weight 5e-3. Data, schedule and
 # the half-labeled / half-unlabeled batches are Mean Teacher's (no conjoint rotation); no EMA teacher, so
 # the one network is evaluated.
-_base_ = ['./mean-teacher_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
+_base_ = ['./mean-teacher_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py', '../_base_/models/pi-model.py']
 
-model = dict(
-    _base_.model.segmentor,
-    _delete_=True,
-    type='PiModelSegmentor',
-    consistency_loss=dict(type='mmdet.MSELoss', loss_weight=5e-3),
-    perturbations=[dict(type='HorizontalFlipPerturbation')])
+model = dict(_base_.model.segmentor, _delete_=True, **_base_.pi_model)
 
 custom_hooks = []
 val_cfg = dict(_delete_=True, type='ValLoop')

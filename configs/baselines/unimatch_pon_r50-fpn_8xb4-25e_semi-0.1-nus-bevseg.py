@@ -5,22 +5,9 @@
 # UniMatch's CutMix has no BEV target) and a feature-perturbation stream (Dropout2d 0.5 on the weak view's
 # BEV feature), weighted 0.25 / 0.25 / 0.5 as UniMatch, times the consistency weight 1e-3 (BCE).
 # Data and schedule are Mean Teacher's (no conjoint rotation); the one network is evaluated.
-_base_ = ['./mean-teacher_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
+_base_ = ['./mean-teacher_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py', '../_base_/models/unimatch.py']
 
-model = dict(
-    _base_.model.segmentor,
-    _delete_=True,
-    type='UniMatchSegmentor',
-    pseudo_label_loss=dict(type='BEVPseudoLabelLoss', threshold=0.5, confidence_threshold=0.95, criterion='bce',
-                           loss_weight=1e-3),
-    strong_perturbations=[
-        dict(type='ColourJitterPerturbation', brightness=0.5, contrast=0.5, saturation=0.5, hue=0.25),
-        dict(type='RandomGrayscalePerturbation', prob=0.2),
-        dict(type='GaussianBlurPerturbation', prob=0.5, sigma_range=(0.1, 2.0)),
-        dict(type='RandomErasingPerturbation', prob=0.5, area_range=(0.02, 0.4)),
-    ],
-    feature_dropout=0.5,
-    stream_weights=(0.25, 0.25, 0.5))
+model = dict(_base_.model.segmentor, _delete_=True, **_base_.unimatch)
 
 custom_hooks = []
 val_cfg = dict(_delete_=True, type='ValLoop')

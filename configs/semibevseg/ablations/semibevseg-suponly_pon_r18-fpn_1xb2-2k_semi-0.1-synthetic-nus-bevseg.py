@@ -1,9 +1,12 @@
 # Sup-only inside the semi framework on the CPU-sized synthetic setting: no consistency, no conjoint
 # rotation; the same labeled batches as the method, and an EMA teacher of the supervised student, so the
 # method's teacher can be compared with an EMA of plain supervision at equal iterations.
-_base_ = ['../semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py']
+_base_ = [
+    '../semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
+    '../../_base_/models/semi-sup-only.py'
+]
 
-model = dict(seg_consistency_loss=None, feature_consistency_loss=None)
+model = _base_.sup_only
 # ConjointRotation with prob 0 returns every sample untouched (no warp).
 conjoint_rotation = dict(_base_.conjoint_rotation, prob=0.0)
 train_pipeline = [_base_.load_image, _base_.load_label, conjoint_rotation, _base_.resize, _base_.pack_inputs]
