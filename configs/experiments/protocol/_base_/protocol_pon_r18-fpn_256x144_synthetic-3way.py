@@ -55,3 +55,22 @@ protocol_lr_milestone = 1200
 # numbers are on all 720 images of the 3 test scenes, which nothing selects on.
 protocol_val_indices = list(range(0, 720, 7))
 protocol_num_workers = 1  # 2 cores: one loader process, torch takes the rest
+
+# Shared by both bases: one home for the evaluation data and the schedule (applied on top of the CPU configs'
+# own keys, hence variables and not the Runner's keys: two bases may not define the same key).
+protocol_test_pipeline = [
+    dict(type='LoadBEVImage'),
+    dict(type='LoadBEVLabel', bev_grid=protocol_bev_grid),
+    dict(type='Resize3D', scale=protocol_input_size, keep_ratio=False),
+    dict(type='PackBEVSegInputs'),
+]
+protocol_val_dataloader = dict(
+    num_workers=protocol_num_workers,
+    dataset=dict(data_root=protocol_data_root, ann_file='semibevseg_infos_val.json', pipeline=protocol_test_pipeline,
+                 indices=protocol_val_indices))
+protocol_test_dataloader = dict(
+    num_workers=protocol_num_workers,
+    dataset=dict(data_root=protocol_data_root, ann_file='semibevseg_infos_test.json', pipeline=protocol_test_pipeline))
+protocol_param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=protocol_max_iters,
+                                 milestones=[protocol_lr_milestone], gamma=0.5)]
+protocol_train_cfg = dict(max_iters=protocol_max_iters, val_interval=protocol_val_interval)

@@ -14,32 +14,19 @@ input_size = _base_.protocol_input_size
 # this input.
 resize = dict(_base_.resize, scale=input_size)
 train_pipeline = [_base_.load_image, _base_.load_label, _base_.conjoint_rotation, resize, _base_.pack_inputs]
-test_pipeline = [
-    dict(type='LoadBEVImage'),
-    dict(type='LoadBEVLabel', bev_grid=_base_.protocol_bev_grid),
-    dict(type='Resize3D', scale=input_size, keep_ratio=False),
-    dict(type='PackBEVSegInputs'),
-]
-labeled_dataset = dict(_base_.labeled_dataset, data_root=data_root, ann_file='semibevseg_infos_train_labeled-0.1.json',
-                       pipeline=train_pipeline)
+test_pipeline = _base_.protocol_test_pipeline
+labeled_dataset = dict(_base_.labeled_dataset, data_root=data_root,
+                       ann_file='semibevseg_infos_train_labeled-0.1.json', pipeline=train_pipeline)
 unlabeled_dataset = dict(_base_.unlabeled_dataset, data_root=data_root,
                          ann_file='semibevseg_infos_train_unlabeled-0.1.json', pipeline=train_pipeline)
 train_dataloader = dict(num_workers=_base_.protocol_num_workers,
                         dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
-val_dataloader = dict(
-    num_workers=_base_.protocol_num_workers,
-    dataset=dict(data_root=data_root, ann_file='semibevseg_infos_val.json', pipeline=test_pipeline,
-                 indices=_base_.protocol_val_indices))
-test_dataloader = dict(
-    num_workers=_base_.protocol_num_workers,
-    dataset=dict(data_root=data_root, ann_file='semibevseg_infos_test.json', pipeline=test_pipeline))
+val_dataloader = _base_.protocol_val_dataloader
+test_dataloader = _base_.protocol_test_dataloader
 
 model = dict(segmentor=dict(view_transformer=dict(reference_focal_length=_base_.protocol_reference_focal_length)))
 
-max_iters = _base_.protocol_max_iters
-val_interval = _base_.protocol_val_interval
-param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=max_iters,
-                        milestones=[_base_.protocol_lr_milestone], gamma=0.5)]
-train_cfg = dict(max_iters=max_iters, val_interval=val_interval)
-default_hooks = dict(checkpoint=dict(by_epoch=False, interval=val_interval, max_keep_ckpts=1, save_last=True,
-                                     save_best='teacher/mIoU', rule='greater'))
+param_scheduler = _base_.protocol_param_scheduler
+train_cfg = _base_.protocol_train_cfg
+default_hooks = dict(checkpoint=dict(by_epoch=False, interval=_base_.protocol_val_interval, max_keep_ckpts=1,
+                                     save_last=True, save_best='teacher/mIoU', rule='greater'))
