@@ -25,9 +25,7 @@ import os.path as osp
 import sys
 from typing import Dict, List, Optional, Tuple
 
-sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..')))  # noqa: E402
-
-import numpy as np  # noqa: E402
+import numpy as np
 
 
 class DemoInputError(ValueError):
