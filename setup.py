@@ -4,9 +4,8 @@ tools/setup_env.sh installs torch and a compiled mmcv first and then this packag
 ``pip install -e .[tests]`` on a machine that already has torch and mmcv 2.1.0 (with ops) works too.
 """
 import os.path as osp
-from typing import List
-
 from setuptools import find_packages, setup
+from typing import List
 
 ROOT = osp.dirname(osp.abspath(__file__))
 

@@ -88,6 +88,7 @@ def main() -> None:
     args = parse_args()
     from mmdet3d.registry import DATASETS
     from mmengine.registry import DefaultScope
+
     import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
     from projects.SemiBEVSeg.semibevseg.engine import load_config
 
@@ -108,9 +109,14 @@ def main() -> None:
         dataset = DATASETS.build(mode_cfg)
         results[mode], cpu_results[mode] = time_samples(dataset, args.samples, args.warmup)
     report = dict(
-        benchmark='data_pipeline', config=args.config, data_root=args.data_root, subset=args.subset,
-        samples=args.samples, input_size=list(cfg.get('input_size', ())),
-        cpu=platform.processor() or platform.machine(), samples_per_s_per_worker=results,
+        benchmark='data_pipeline',
+        config=args.config,
+        data_root=args.data_root,
+        subset=args.subset,
+        samples=args.samples,
+        input_size=list(cfg.get('input_size', ())),
+        cpu=platform.processor() or platform.machine(),
+        samples_per_s_per_worker=results,
         samples_per_cpu_s_per_worker=cpu_results)
     for name, figures in (('', results), ('cpu_', cpu_results)):
         if 'off' in figures and 'on' in figures:

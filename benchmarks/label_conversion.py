@@ -117,8 +117,12 @@ def time_ours(data_root: str, version: str, workers: int, protocol: str = 'exact
     try:
         summary = convert_nuscenes(data_root, version, out_dir, workers=workers, protocol=protocol, progress=False)
         cameras = summary['written']
-        return dict(cameras=cameras, labels_s=summary['seconds']['labels'], setup_s=summary['seconds']['setup'],
-                    labels_cpu_s=summary['seconds']['labels_cpu'] if workers == 1 else None, out_dir=out_dir)
+        return dict(
+            cameras=cameras,
+            labels_s=summary['seconds']['labels'],
+            setup_s=summary['seconds']['setup'],
+            labels_cpu_s=summary['seconds']['labels_cpu'] if workers == 1 else None,
+            out_dir=out_dir)
     except BaseException:
         shutil.rmtree(out_dir, ignore_errors=True)
         raise
@@ -128,8 +132,10 @@ def time_pon(pon_repo: str, data_root: str, version: str) -> dict:
     out_dir = tempfile.mkdtemp(prefix='pon-labels-')
     repo = osp.abspath(pon_repo)
     python_path = os.pathsep.join(filter(None, (repo, os.environ.get('PYTHONPATH'))))
-    result = subprocess.run([sys.executable, '-c', PON_DRIVER, repo, osp.abspath(data_root), version, out_dir],
-                            capture_output=True, text=True,
+    result = subprocess.run([sys.executable, '-c', PON_DRIVER, repo,
+                             osp.abspath(data_root), version, out_dir],
+                            capture_output=True,
+                            text=True,
                             env=dict(os.environ, OMP_NUM_THREADS='1', PYTHONPATH=python_path))
     if result.returncode != 0:
         shutil.rmtree(out_dir, ignore_errors=True)
@@ -156,9 +162,12 @@ def best(runs: List[dict]) -> dict:
     """The fastest run's figures; single-process runs also give cameras per CPU second (robust to a
     shared machine, where wall time also counts other processes' turns)."""
     run = min(runs, key=lambda r: r['labels_s'])
-    result = dict(keyframe_cameras=run['cameras'], keyframe_cameras_per_s=run['cameras'] / run['labels_s'],
-                  labels_s=run['labels_s'], setup_s=run['setup_s'],
-                  all_runs_keyframe_cameras_per_s=[r['cameras'] / r['labels_s'] for r in runs])
+    result = dict(
+        keyframe_cameras=run['cameras'],
+        keyframe_cameras_per_s=run['cameras'] / run['labels_s'],
+        labels_s=run['labels_s'],
+        setup_s=run['setup_s'],
+        all_runs_keyframe_cameras_per_s=[r['cameras'] / r['labels_s'] for r in runs])
     if run.get('labels_cpu_s') is not None:
         result['keyframe_cameras_per_cpu_s'] = max(r['cameras'] / r['labels_cpu_s'] for r in runs)
     return result
@@ -188,18 +197,29 @@ def main(argv: List[str] = None) -> None:
                 pon_dir = run.pop('out_dir')
                 dirs.append(pon_dir)
                 runs['pon_single_process'].append(run)
-        report = dict(benchmark='label_conversion', data_root=source_root, version=args.version,
-                      densify_m=args.densify,
-                      repeats=args.repeats, cpu_count=os.cpu_count(), platform=platform.platform(),
-                      python=platform.python_version(), numpy=np.__version__,
-                      results={name: best(name_runs) for name, name_runs in runs.items()})
+        report = dict(
+            benchmark='label_conversion',
+            data_root=source_root,
+            version=args.version,
+            densify_m=args.densify,
+            repeats=args.repeats,
+            cpu_count=os.cpu_count(),
+            platform=platform.platform(),
+            python=platform.python_version(),
+            numpy=np.__version__,
+            results={
+                name: best(name_runs)
+                for name, name_runs in runs.items()
+            })
         if args.pon_repo:
             pon_rate = report['results']['pon_single_process']['keyframe_cameras_per_s']
-            report['speedup_vs_pon'] = {name: report['results'][name]['keyframe_cameras_per_s'] / pon_rate
-                                        for name in configs}
+            report['speedup_vs_pon'] = {
+                name: report['results'][name]['keyframe_cameras_per_s'] / pon_rate
+                for name in configs
+            }
             report['speedup_vs_pon']['ours_1_worker_per_cpu_s'] = (
-                report['results']['ours_1_worker']['keyframe_cameras_per_cpu_s']
-                / report['results']['pon_single_process']['keyframe_cameras_per_cpu_s'])
+                report['results']['ours_1_worker']['keyframe_cameras_per_cpu_s'] /
+                report['results']['pon_single_process']['keyframe_cameras_per_cpu_s'])
             convex = time_ours(args.data_root, args.version, 1, protocol='pon-convex')
             dirs.append(convex['out_dir'])
             report['pon_convex_vs_pon'] = mismatched_cells(convex['out_dir'], pon_dir)

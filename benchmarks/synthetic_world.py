@@ -54,14 +54,24 @@ def main() -> None:
             finally:
                 shutil.rmtree(root, ignore_errors=True)
             if workers not in best or wall < best[workers]['wall_s']:
-                best[workers] = dict(workers=workers, wall_s=round(wall, 2),
-                                     cpu_s=round(cpu, 2) if workers == 1 else None,
-                                     keyframes_per_s=round(keyframes / wall, 2),
-                                     camera_images_per_s=round(6 * keyframes / wall, 2))
-    result = dict(benchmark='synthetic_world', scenes=args.scenes, samples_per_scene=args.samples_per_scene,
-                  keyframes=keyframes, camera_images=6 * keyframes, runs=list(best.values()),
-                  machine=dict(cpu_count=os.cpu_count(), load_average=[round(v, 2) for v in os.getloadavg()],
-                               python=platform.python_version(), platform=platform.platform()))
+                best[workers] = dict(
+                    workers=workers,
+                    wall_s=round(wall, 2),
+                    cpu_s=round(cpu, 2) if workers == 1 else None,
+                    keyframes_per_s=round(keyframes / wall, 2),
+                    camera_images_per_s=round(6 * keyframes / wall, 2))
+    result = dict(
+        benchmark='synthetic_world',
+        scenes=args.scenes,
+        samples_per_scene=args.samples_per_scene,
+        keyframes=keyframes,
+        camera_images=6 * keyframes,
+        runs=list(best.values()),
+        machine=dict(
+            cpu_count=os.cpu_count(),
+            load_average=[round(v, 2) for v in os.getloadavg()],
+            python=platform.python_version(),
+            platform=platform.platform()))
     text = json.dumps(result, indent=2)
     print(text)
     if args.out:

@@ -36,18 +36,28 @@ def parse_args(argv: List[str] = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--config', default=DEFAULT_CONFIG, help='model config (default: full PON r50)')
     parser.add_argument('--batch-sizes', type=int, nargs='+', default=[2])
-    parser.add_argument('--input-size', type=int, nargs=2, metavar=('W', 'H'), default=None,
-                        help='network input size; default: the config\'s input_size, else 800 600')
+    parser.add_argument(
+        '--input-size',
+        type=int,
+        nargs=2,
+        metavar=('W', 'H'),
+        default=None,
+        help='network input size; default: the config\'s input_size, else 800 600')
     parser.add_argument('--iters', type=int, default=3, help='timed training iterations per batch size')
     parser.add_argument('--warmup', type=int, default=1, help='untimed iterations first')
     parser.add_argument('--infer-iters', type=int, default=3, help='timed inference batches')
     parser.add_argument('--step', default='sup', choices=sorted(STEPS), help='which training step to time')
     parser.add_argument('--device', default='auto', choices=['auto', 'cpu', 'cuda'])
-    parser.add_argument('--amp', action='store_true',
-                        help='mixed precision through MixedPrecisionOptimWrapper: bfloat16 autocast on a CPU with '
-                        'AMX / AVX512-BF16 and on CUDA (float32 where neither is possible)')
-    parser.add_argument('--amp-dtype', choices=['auto', 'bfloat16', 'float16'], default='auto',
-                        help='with --amp: the autocast dtype (float16: CUDA only, with a loss scaler)')
+    parser.add_argument(
+        '--amp',
+        action='store_true',
+        help='mixed precision through MixedPrecisionOptimWrapper: bfloat16 autocast on a CPU with '
+        'AMX / AVX512-BF16 and on CUDA (float32 where neither is possible)')
+    parser.add_argument(
+        '--amp-dtype',
+        choices=['auto', 'bfloat16', 'float16'],
+        default='auto',
+        help='with --amp: the autocast dtype (float16: CUDA only, with a loss scaler)')
     parser.add_argument('--threads', type=int, default=None, help='torch CPU threads (default: torch\'s)')
     parser.add_argument('--cfg-options', nargs='+', default=[], help='key=value config overrides')
     parser.add_argument('--out', help='also write the JSON here')
@@ -57,6 +67,7 @@ def parse_args(argv: List[str] = None) -> argparse.Namespace:
 
 def load_model_config(args: argparse.Namespace):
     from mmengine.config import DictAction
+
     from projects.SemiBEVSeg.semibevseg.engine import load_config
     options = {}
     if args.cfg_options:
@@ -78,27 +89,34 @@ def make_batch(batch_size: int, width: int, height: int, seed: int = 0) -> dict:
         K[0] *= width / NUSCENES_IMAGE_SIZE[0]
         K[1] *= height / NUSCENES_IMAGE_SIZE[1]
         K[:2, :2] *= 1 + rng.uniform(-0.01, 0.01)
-        sample = Det3DDataSample(metainfo=dict(cam2img=K.tolist(), img_shape=(height, width),
-                                               ori_shape=(height, width), img_path=f'random_{index}.jpg',
-                                               is_labeled=True))
-        sample.gt_bev_seg = PixelData(label=torch.rand(14, 196, 200, generator=generator) > 0.9,
-                                      valid=torch.rand(1, 196, 200, generator=generator) > 0.2)
+        sample = Det3DDataSample(
+            metainfo=dict(
+                cam2img=K.tolist(),
+                img_shape=(height, width),
+                ori_shape=(height, width),
+                img_path=f'random_{index}.jpg',
+                is_labeled=True))
+        sample.gt_bev_seg = PixelData(
+            label=torch.rand(14, 196, 200, generator=generator) > 0.9,
+            valid=torch.rand(1, 196, 200, generator=generator) > 0.2)
         samples.append(sample)
-    imgs = [torch.randint(0, 256, (3, height, width), dtype=torch.uint8, generator=generator)
-            for _ in range(batch_size)]
+    imgs = [
+        torch.randint(0, 256, (3, height, width), dtype=torch.uint8, generator=generator) for _ in range(batch_size)
+    ]
     return dict(inputs=dict(img=imgs), data_samples=samples)
 
 
 def supervised_step(model, optim_wrapper, batch_size: int, width: int, height: int) -> Callable[[], None]:
     """One call = one labeled training iteration through ``model.train_step``."""
+
     def step() -> None:
         model.train_step(make_batch(batch_size, width, height), optim_wrapper)
+
     return step
 
 
 # Training steps a benchmark can time; the semi-supervised step registers itself here.
 STEPS: Dict[str, Callable] = {'sup': supervised_step}
-
 
 # ----------------------------------------------------------------------------------- semi-supervised step
 # `--step semi` (a SemiBEVSegmentor config) times one Mean-Teacher iteration on B labeled + B unlabeled
@@ -115,8 +133,9 @@ def semi_batch(batch_size: int, width: int, height: int) -> dict:
     for sample in unlabeled['data_samples']:
         sample.set_metainfo(dict(is_labeled=False))
         del sample.gt_bev_seg
-    return dict(inputs=dict(img=labeled['inputs']['img'] + unlabeled['inputs']['img']),
-                data_samples=labeled['data_samples'] + unlabeled['data_samples'])
+    return dict(
+        inputs=dict(img=labeled['inputs']['img'] + unlabeled['inputs']['img']),
+        data_samples=labeled['data_samples'] + unlabeled['data_samples'])
 
 
 def check_semi_model(model) -> None:
@@ -130,6 +149,7 @@ def semi_step(model, optim_wrapper, batch_size: int, width: int, height: int) ->
 
     def step() -> None:
         model.train_step(semi_batch(batch_size, width, height), optim_wrapper)
+
     return step
 
 
@@ -139,6 +159,7 @@ def semi_reference_step(model, optim_wrapper, batch_size: int, width: int, heigh
 
     def step() -> None:
         model.student.train_step(make_batch(batch_size, width, height), optim_wrapper)
+
     return step
 
 
@@ -157,15 +178,16 @@ def synchronize(device: torch.device) -> None:
 
 def run_worker(args: argparse.Namespace) -> dict:
     """Time one batch size in this process."""
+    from mmdet3d.registry import MODELS
     from mmengine.optim import build_optim_wrapper
     from mmengine.registry import DefaultScope
-    from mmdet3d.registry import MODELS
+
     import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    device = torch.device('cuda' if args.device == 'cuda' or (args.device == 'auto' and torch.cuda.is_available())
-                          else 'cpu')
+    device = torch.device('cuda' if args.device == 'cuda' or (
+        args.device == 'auto' and torch.cuda.is_available()) else 'cpu')
     cfg = load_model_config(args)
     width, height = args.input_size or cfg.get('input_size', (800, 600))
     batch_size = args.batch_sizes[0]
@@ -211,8 +233,8 @@ def run_worker(args: argparse.Namespace) -> dict:
         batch_size=batch_size,
         precision=precision,
         # What the convolution weights really are, whatever the config asked for.
-        channels_last=all(p.is_contiguous(memory_format=torch.channels_last) for p in model.parameters()
-                          if p.dim() == 4),
+        channels_last=all(
+            p.is_contiguous(memory_format=torch.channels_last) for p in model.parameters() if p.dim() == 4),
         seconds_per_iter=float(np.mean(times)),
         seconds_per_iter_median=float(np.median(times)),
         seconds_per_iter_all=[round(t, 4) for t in times],
@@ -264,14 +286,20 @@ def main() -> None:
                                                    reference['process_cpu_seconds_per_iter']),
                 semi_over_sup_peak_rss=result['peak_rss_gb'] / reference['peak_rss_gb'])
             if 'cuda_peak_train_gb' in result:
-                result['semi_over_sup_cuda_peak_train'] = (result['cuda_peak_train_gb'] /
-                                                           reference['cuda_peak_train_gb'])
+                result['semi_over_sup_cuda_peak_train'] = (
+                    result['cuda_peak_train_gb'] / reference['cuda_peak_train_gb'])
         results.append(result)
     report = dict(
-        benchmark='train_step', config=args.config, step=args.step, amp=args.amp, amp_dtype=args.amp_dtype,
-        input_size=args.input_size, torch=torch.__version__, threads=args.threads or torch.get_num_threads(),
-        device=(torch.cuda.get_device_name(0) if torch.cuda.is_available() and args.device != 'cpu'
-                else platform.processor() or platform.machine()),
+        benchmark='train_step',
+        config=args.config,
+        step=args.step,
+        amp=args.amp,
+        amp_dtype=args.amp_dtype,
+        input_size=args.input_size,
+        torch=torch.__version__,
+        threads=args.threads or torch.get_num_threads(),
+        device=(torch.cuda.get_device_name(0)
+                if torch.cuda.is_available() and args.device != 'cpu' else platform.processor() or platform.machine()),
         results=results)
     text = json.dumps(report, indent=2)
     print(text)

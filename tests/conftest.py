@@ -40,14 +40,20 @@ def converted_synthetic(synthetic_dataroot: str, tmp_path_factory: pytest.TempPa
     ``summary`` (of ``convert_nuscenes``).
     """
     import os.path as osp
+
     from projects.SemiBEVSeg.semibevseg.datasets.converters import convert_nuscenes, split_labeled
     root = link_dataroot(synthetic_dataroot, str(tmp_path_factory.mktemp('converted-synthetic')))
     summary = convert_nuscenes(root, 'v1.0-mini', root, workers=1, progress=False)
     splits = split_labeled(osp.join(root, 'semibevseg_infos_train.json'), [CONVERTED_LABEL_RATIO])
     split = splits['0.05']
-    return dict(data_root=root, train_info=osp.join(root, 'semibevseg_infos_train.json'),
-                val_info=osp.join(root, 'semibevseg_infos_val.json'), labeled_info=split['labeled'],
-                unlabeled_info=split['unlabeled'], label_ratio=CONVERTED_LABEL_RATIO, summary=summary)
+    return dict(
+        data_root=root,
+        train_info=osp.join(root, 'semibevseg_infos_train.json'),
+        val_info=osp.join(root, 'semibevseg_infos_val.json'),
+        labeled_info=split['labeled'],
+        unlabeled_info=split['unlabeled'],
+        label_ratio=CONVERTED_LABEL_RATIO,
+        summary=summary)
 
 
 @pytest.fixture

@@ -18,6 +18,7 @@ atomic_write.write_bytes_atomic(sys.argv[2], b'new content')
 
 def kill_during_write(path: Path) -> None:
     """Run ``fileio.write_bytes_atomic(path, b'new content')`` in a process killed just before its rename."""
-    result = subprocess.run([sys.executable, '-c', KILLED_WRITER, str(ATOMIC_WRITE_SOURCE), str(path)],
-                            capture_output=True, timeout=60)
+    result = subprocess.run(
+        [sys.executable, '-c', KILLED_WRITER, str(ATOMIC_WRITE_SOURCE),
+         str(path)], capture_output=True, timeout=60)
     assert result.returncode == -9, result.stderr

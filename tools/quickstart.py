@@ -42,20 +42,24 @@ class QuickstartMethod(NamedTuple):
 
 # The CPU config of each method; all share the ResNet-18 PON, the data and the schedule.
 METHODS: Dict[str, QuickstartMethod] = OrderedDict([
-    ('sup-only', QuickstartMethod('configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py',
-                                  f'sup-only PON on the labeled {LABEL_RATIO} subset')),
-    ('semibevseg', QuickstartMethod(
-        'configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
-        'Semi-BEVseg (Mean Teacher + consistency + conjoint rotation, its teacher evaluated)')),
-    ('pi-model', QuickstartMethod('configs/baselines/pi-model_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
-                                  'Pi-Model (flip consistency, one network)')),
-    ('mean-teacher', QuickstartMethod(
-        'configs/baselines/mean-teacher_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
-        'Mean Teacher (segmentation consistency, its teacher evaluated)')),
-    ('cps', QuickstartMethod('configs/baselines/cps_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
-                             'CPS (cross pseudo-supervision, network 1 evaluated)')),
-    ('unimatch', QuickstartMethod('configs/baselines/unimatch_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
-                                  'UniMatch (weak-to-strong, two strong views + feature dropout)')),
+    ('sup-only',
+     QuickstartMethod('configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py',
+                      f'sup-only PON on the labeled {LABEL_RATIO} subset')),
+    ('semibevseg',
+     QuickstartMethod('configs/semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
+                      'Semi-BEVseg (Mean Teacher + consistency + conjoint rotation, its teacher evaluated)')),
+    ('pi-model',
+     QuickstartMethod('configs/baselines/pi-model_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
+                      'Pi-Model (flip consistency, one network)')),
+    ('mean-teacher',
+     QuickstartMethod('configs/baselines/mean-teacher_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
+                      'Mean Teacher (segmentation consistency, its teacher evaluated)')),
+    ('cps',
+     QuickstartMethod('configs/baselines/cps_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
+                      'CPS (cross pseudo-supervision, network 1 evaluated)')),
+    ('unimatch',
+     QuickstartMethod('configs/baselines/unimatch_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
+                      'UniMatch (weak-to-strong, two strong views + feature dropout)')),
 ])
 DEFAULT_METHODS = 'sup-only semibevseg'
 
@@ -72,15 +76,17 @@ class WholeNumberOption(NamedTuple):
 # The values stay strings until argparse parses them, so a bad environment variable is refused like an option.
 WHOLE_NUMBER_OPTIONS: Dict[str, WholeNumberOption] = OrderedDict([
     ('scenes', WholeNumberOption('QUICKSTART_SCENES', '8', '2', 'synthetic scenes (3/4 train, 1/4 val)')),
-    ('samples_per_scene', WholeNumberOption('QUICKSTART_SAMPLES_PER_SCENE', '20', '6',
-                                            'keyframes per scene (x 6 cameras)')),
+    ('samples_per_scene',
+     WholeNumberOption('QUICKSTART_SAMPLES_PER_SCENE', '20', '6', 'keyframes per scene (x 6 cameras)')),
     ('iters', WholeNumberOption('QUICKSTART_ITERS', '200', '4', 'training iterations of each run')),
-    ('val_interval', WholeNumberOption('QUICKSTART_VAL_INTERVAL', '50', '2',
-                                       'validation (teacher + student) every N iterations')),
-    ('val_samples', WholeNumberOption('QUICKSTART_VAL_SAMPLES', '24', '6', 'validation images during training, '
-                                      'spread over the val scenes (0: all of them)')),
-    ('test_samples', WholeNumberOption('QUICKSTART_TEST_SAMPLES', '0', '6',
-                                       'images of the final evaluation (0: the whole validation split)')),
+    ('val_interval',
+     WholeNumberOption('QUICKSTART_VAL_INTERVAL', '50', '2', 'validation (teacher + student) every N iterations')),
+    ('val_samples',
+     WholeNumberOption('QUICKSTART_VAL_SAMPLES', '24', '6', 'validation images during training, '
+                       'spread over the val scenes (0: all of them)')),
+    ('test_samples',
+     WholeNumberOption('QUICKSTART_TEST_SAMPLES', '0', '6',
+                       'images of the final evaluation (0: the whole validation split)')),
     ('workers', WholeNumberOption('QUICKSTART_WORKERS', '2', None, 'processes generating the world and labels')),
     ('panels', WholeNumberOption('QUICKSTART_PANELS', '4', '2', 'comparison panels in the report')),
     ('seed', WholeNumberOption('QUICKSTART_SEED', '0', None, 'training seed of every run (randomness.seed)')),
@@ -104,28 +110,46 @@ def build_parser(tiny: bool = False) -> argparse.ArgumentParser:
         The parser.
     """
     parser = argparse.ArgumentParser(
-        prog='tools/quickstart.sh', description=__doc__.split('\n\n')[0].replace('\n', ' '),
-        epilog=REUSE_NOTE, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument('--out-dir', default=os.environ.get('QUICKSTART_OUT_DIR', 'work_dirs/quickstart'),
-                        help='runs, configs and report/ (QUICKSTART_OUT_DIR)')
-    parser.add_argument('--data-root', default=os.environ.get('QUICKSTART_DATA_ROOT', 'data/synthetic-nuscenes'),
-                        help='the synthetic world (QUICKSTART_DATA_ROOT)')
+        prog='tools/quickstart.sh',
+        description=__doc__.split('\n\n')[0].replace('\n', ' '),
+        epilog=REUSE_NOTE,
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument(
+        '--out-dir',
+        default=os.environ.get('QUICKSTART_OUT_DIR', 'work_dirs/quickstart'),
+        help='runs, configs and report/ (QUICKSTART_OUT_DIR)')
+    parser.add_argument(
+        '--data-root',
+        default=os.environ.get('QUICKSTART_DATA_ROOT', 'data/synthetic-nuscenes'),
+        help='the synthetic world (QUICKSTART_DATA_ROOT)')
     for dest, option in WHOLE_NUMBER_OPTIONS.items():
         if tiny and option.tiny_default is not None:
             default = option.tiny_default
         else:
             default = os.environ.get(option.variable, option.default)
-        parser.add_argument(f'--{dest.replace("_", "-")}', dest=dest, type=whole_number, metavar='N',
-                            default=default, help=f'{option.help} ({option.variable})')
-    parser.add_argument('--methods', default=os.environ.get('QUICKSTART_METHODS', DEFAULT_METHODS),
-                        metavar='"A B ..."',
-                        help=f'runs to train and compare, the first is the baseline; any of {" ".join(METHODS)} '
-                        '(QUICKSTART_METHODS)')
-    parser.add_argument('--skip-setup', action='store_true', default=os.environ.get('QUICKSTART_SKIP_SETUP') == '1',
-                        help='do not run tools/setup_env.sh; use the python running this (QUICKSTART_SKIP_SETUP=1)')
-    parser.add_argument('--tiny', action='store_true',
-                        help='a minimal setting: 2 scenes x 6 keyframes, 4 iterations, validation every 2 on 6 images, '
-                        'the final evaluation on 6 images, 2 panels (other options still win)')
+        parser.add_argument(
+            f'--{dest.replace("_", "-")}',
+            dest=dest,
+            type=whole_number,
+            metavar='N',
+            default=default,
+            help=f'{option.help} ({option.variable})')
+    parser.add_argument(
+        '--methods',
+        default=os.environ.get('QUICKSTART_METHODS', DEFAULT_METHODS),
+        metavar='"A B ..."',
+        help=f'runs to train and compare, the first is the baseline; any of {" ".join(METHODS)} '
+        '(QUICKSTART_METHODS)')
+    parser.add_argument(
+        '--skip-setup',
+        action='store_true',
+        default=os.environ.get('QUICKSTART_SKIP_SETUP') == '1',
+        help='do not run tools/setup_env.sh; use the python running this (QUICKSTART_SKIP_SETUP=1)')
+    parser.add_argument(
+        '--tiny',
+        action='store_true',
+        help='a minimal setting: 2 scenes x 6 keyframes, 4 iterations, validation every 2 on 6 images, '
+        'the final evaluation on 6 images, 2 panels (other options still win)')
     return parser
 
 
@@ -211,8 +235,9 @@ class Quickstart:
     def generate_world(self) -> None:
         """Stage 2: the synthetic world, unless one of the same settings (or not generated here) exists."""
         args = self.args
-        self.stage(2, f'synthetic nuScenes-format world: {args.scenes} scenes x {args.samples_per_scene} keyframes '
-                   f'x 6 cameras -> {self.data_root}')
+        self.stage(
+            2, f'synthetic nuScenes-format world: {args.scenes} scenes x {args.samples_per_scene} keyframes '
+            f'x 6 cameras -> {self.data_root}')
         stamp = osp.join(self.data_root, WORLD_STAMP)
         settings = f'scenes={args.scenes} samples_per_scene={args.samples_per_scene} seed=0'
         previous = read_text(stamp)
@@ -227,9 +252,8 @@ class Quickstart:
             print(f'    settings changed ({previous} -> {settings}): regenerating')
             shutil.rmtree(self.data_root)  # a folder this tool generated (it holds the stamp)
         log_path = osp.join(self.out_dir, 'create_world.log')
-        command = tool_command('create_data.py', 'synthetic', '--out-dir', self.data_root, '--scenes',
-                               str(args.scenes), '--samples-per-scene', str(args.samples_per_scene), '--workers',
-                               str(args.workers))
+        command = tool_command('create_data.py', 'synthetic', '--out-dir', self.data_root, '--scenes', str(args.scenes),
+                               '--samples-per-scene', str(args.samples_per_scene), '--workers', str(args.workers))
         total_images = args.scenes * args.samples_per_scene * 6
         with open(log_path, 'w') as log:
             process = subprocess.Popen(command, cwd=REPO_ROOT, stdout=log, stderr=subprocess.STDOUT)
@@ -249,12 +273,17 @@ class Quickstart:
     def convert_labels(self) -> None:
         """Stage 3: BEV labels and info files, and the labeled / unlabeled split of the train infos."""
         self.stage(3, f'BEV labels, info files and the {LABEL_RATIO} label split')
-        run_or_exit(tool_command('create_data.py', 'nuscenes', '--root-path', self.data_root, '--version',
-                                 'v1.0-mini', '--out-dir', self.data_root, '--workers', str(self.args.workers),
-                                 '--no-progress'), 'converting the labels', indent=True)
-        run_or_exit(tool_command(osp.join('misc', 'split_labeled.py'),
-                                 osp.join(self.data_root, 'semibevseg_infos_train.json'), '--ratios', LABEL_RATIO),
-                    'splitting the labels', indent=True)
+        run_or_exit(
+            tool_command('create_data.py', 'nuscenes', '--root-path', self.data_root, '--version', 'v1.0-mini',
+                         '--out-dir', self.data_root, '--workers', str(self.args.workers), '--no-progress'),
+            'converting the labels',
+            indent=True)
+        run_or_exit(
+            tool_command(
+                osp.join('misc', 'split_labeled.py'), osp.join(self.data_root, 'semibevseg_infos_train.json'),
+                '--ratios', LABEL_RATIO),
+            'splitting the labels',
+            indent=True)
 
     def write_configs(self) -> None:
         """One shortened config per run, written next to its outputs (the run can be repeated from it)."""
@@ -271,10 +300,15 @@ class Quickstart:
             # One loader worker: a 400 x 300 sample loads in a few ms against seconds per CPU step, and
             # spare cores go to torch.
             try:
-                cfg = derive_short_run_config(osp.join(REPO_ROOT, METHODS[name].config), self.data_root,
-                                              args.iters, args.val_interval, num_workers=1,
-                                              val_samples=args.val_samples, test_samples=args.test_samples,
-                                              cfg_options=cfg_options)
+                cfg = derive_short_run_config(
+                    osp.join(REPO_ROOT, METHODS[name].config),
+                    self.data_root,
+                    args.iters,
+                    args.val_interval,
+                    num_workers=1,
+                    val_samples=args.val_samples,
+                    test_samples=args.test_samples,
+                    cfg_options=cfg_options)
             except ValueError as error:
                 sys.exit(f'quickstart: error: deriving the {name} config: {error}')
             # The text Config.dump writes, replaced atomically: an interrupted write leaves no partial config.
@@ -285,8 +319,9 @@ class Quickstart:
     def train(self) -> None:
         """Stage 4: every run, unless its final checkpoint exists beside a copy of the same config."""
         args = self.args
-        self.stage(4, f'training {len(args.methods)} runs at {LABEL_RATIO} labels: {args.iters} iterations each, '
-                   f'validation every {args.val_interval}, seed {args.seed}')
+        self.stage(
+            4, f'training {len(args.methods)} runs at {LABEL_RATIO} labels: {args.iters} iterations each, '
+            f'validation every {args.val_interval}, seed {args.seed}')
         for index, name in enumerate(args.methods):
             print(f'  [{index + 1}/{len(args.methods)} | {self.elapsed()}] {METHODS[name].description}', flush=True)
             config, work_dir = self.config_path(name), osp.join(self.out_dir, name)
@@ -296,8 +331,8 @@ class Quickstart:
                 continue
             shutil.rmtree(work_dir, ignore_errors=True)
             os.makedirs(work_dir)
-            run_logged(osp.join(self.out_dir, f'{name}.train.log'),
-                       tool_command('train.py', config, '--work-dir', work_dir))
+            run_logged(
+                osp.join(self.out_dir, f'{name}.train.log'), tool_command('train.py', config, '--work-dir', work_dir))
             shutil.copyfile(config, trained_config)
 
     def evaluate(self) -> None:
@@ -305,10 +340,10 @@ class Quickstart:
         self.stage(5, 'evaluating the final models on the validation split')
         for name in self.args.methods:
             work_dir = osp.join(self.out_dir, name)
-            run_logged(osp.join(self.out_dir, f'{name}.test.log'),
-                       tool_command('test.py', self.config_path(name), self.checkpoint_path(name), '--work-dir',
-                                    osp.join(work_dir, 'test'), '--out-metrics',
-                                    osp.join(work_dir, 'test_metrics.json')))
+            run_logged(
+                osp.join(self.out_dir, f'{name}.test.log'),
+                tool_command('test.py', self.config_path(name), self.checkpoint_path(name), '--work-dir',
+                             osp.join(work_dir, 'test'), '--out-metrics', osp.join(work_dir, 'test_metrics.json')))
 
     def report(self) -> None:
         """Stage 6: the report folder (``tools/analysis_tools/quickstart_report.py``)."""
@@ -317,13 +352,18 @@ class Quickstart:
         runs = []
         for name in args.methods:
             work_dir = osp.join(self.out_dir, name)
-            runs += ['--run', name, work_dir, self.config_path(name), self.checkpoint_path(name),
-                     osp.join(work_dir, 'test_metrics.json')]
+            runs += [
+                '--run', name, work_dir,
+                self.config_path(name),
+                self.checkpoint_path(name),
+                osp.join(work_dir, 'test_metrics.json')
+            ]
         title = (f'{" vs ".join(args.methods)}, {LABEL_RATIO} labels, {args.iters} iterations, seed {args.seed}, '
                  'synthetic world')
-        run_or_exit(tool_command(osp.join('analysis_tools', 'quickstart_report.py'), '--out-dir',
-                                 osp.join(self.out_dir, 'report'), '--num-panels', str(args.panels), '--title',
-                                 title, *runs), 'writing the report')
+        run_or_exit(
+            tool_command(
+                osp.join('analysis_tools', 'quickstart_report.py'), '--out-dir', osp.join(self.out_dir, 'report'),
+                '--num-panels', str(args.panels), '--title', title, *runs), 'writing the report')
 
 
 def tool_command(tool: str, *args: str) -> List[str]:
@@ -373,8 +413,8 @@ def run_logged(log_path: str, command: List[str]) -> None:
     """Run a training or test step: its output goes to ``log_path``, the iteration and metric lines to the
     console; exit 1 with the log's last lines when it fails."""
     with open(log_path, 'w') as log:
-        process = subprocess.Popen(command, cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                   text=True, errors='replace')
+        process = subprocess.Popen(
+            command, cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, errors='replace')
         for line in process.stdout:
             log.write(line)
             if PROGRESS_PATTERN.search(line):

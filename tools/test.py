@@ -61,8 +61,8 @@ def check_outputs(args: argparse.Namespace) -> None:
             ensure_writable_dir(args.show_dir, '--show-dir')
         except OSError as error:
             sys.exit(f'error: {error}')
-    if args.show and sys.platform.startswith('linux') and not (os.environ.get('DISPLAY') or
-                                                               os.environ.get('WAYLAND_DISPLAY')):
+    if args.show and sys.platform.startswith('linux') and not (os.environ.get('DISPLAY')
+                                                               or os.environ.get('WAYLAND_DISPLAY')):
         sys.exit('error: --show needs a display (DISPLAY is not set); use --show-dir DIR to write the panels')
 
 
@@ -76,8 +76,12 @@ def trigger_visualization_hook(cfg: Config, args: argparse.Namespace) -> None:
         hook = hooks['visualization'] = ConfigDict(type=VISUALIZATION_HOOK)
     elif hook.get('type') != VISUALIZATION_HOOK:
         sys.exit(f'error: default_hooks.visualization is {hook.get("type")!r}, expected {VISUALIZATION_HOOK!r}')
-    hook.update(draw=True, draw_test=True, show=args.show, wait_time=args.wait_time,
-                test_out_dir=None if args.show_dir is None else osp.abspath(args.show_dir))
+    hook.update(
+        draw=True,
+        draw_test=True,
+        show=args.show,
+        wait_time=args.wait_time,
+        test_out_dir=None if args.show_dir is None else osp.abspath(args.show_dir))
 
 
 def add_prediction_dump(cfg: Config, args: argparse.Namespace) -> None:
@@ -87,8 +91,7 @@ def add_prediction_dump(cfg: Config, args: argparse.Namespace) -> None:
         return
     evaluator = cfg.get('test_evaluator')
     metrics = copy.deepcopy(list(evaluator) if isinstance(evaluator, (list, tuple)) else [evaluator])
-    metrics.append(dict(type='DumpBEVSegPredictions', out_file_path=osp.abspath(args.out),
-                        with_probs=args.out_probs))
+    metrics.append(dict(type='DumpBEVSegPredictions', out_file_path=osp.abspath(args.out), with_probs=args.out_probs))
     cfg.test_evaluator = metrics
 
 

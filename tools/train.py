@@ -12,29 +12,40 @@ import torch
 from mmengine.registry import RUNNERS
 from mmengine.runner import Runner
 
-from projects.SemiBEVSeg.semibevseg.engine import (PREEMPTED_EXIT_STATUS, NoReadableCheckpointError,
-                                                   TrainingPreempted, add_launch_arguments, bev_datasets,
-                                                   describe_dead_workers, find_resumable_checkpoint,
-                                                   load_tool_config)
+from projects.SemiBEVSeg.semibevseg.engine import (PREEMPTED_EXIT_STATUS, NoReadableCheckpointError, TrainingPreempted,
+                                                   add_launch_arguments, bev_datasets, describe_dead_workers,
+                                                   find_resumable_checkpoint, load_tool_config)
 from projects.SemiBEVSeg.semibevseg.engine.sync_bn import SYNC_BN_CHOICES, apply_sync_bn
 
 
 def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description='Train a BEV segmentation model')
     parser.add_argument('config', help='train config file path')
-    parser.add_argument('--amp', action='store_true',
-                        help='automatic mixed precision: bfloat16 autocast on a CPU with AMX / AVX512-BF16 and on '
-                        'CUDA (MixedPrecisionOptimWrapper); float32 with a log line where neither is possible')
-    parser.add_argument('--amp-dtype', choices=['auto', 'bfloat16', 'float16'], default='auto',
-                        help='with --amp: auto (bfloat16 where supported, else float16 on CUDA), bfloat16, or '
-                        'float16 (CUDA only, dynamic loss scaling)')
-    parser.add_argument('--auto-scale-lr', action='store_true',
-                        help='scale the learning rate by the actual global batch size')
-    parser.add_argument('--resume', nargs='?', type=str, const='auto',
-                        help='resume from the given checkpoint, or from the newest readable one in work-dir '
-                        'when no path is given (a truncated or corrupt one is named and stepped over)')
-    parser.add_argument('--sync-bn', choices=SYNC_BN_CHOICES, default='none',
-                        help='synchronise BatchNorm statistics (the stem BN) across GPUs under DDP')
+    parser.add_argument(
+        '--amp',
+        action='store_true',
+        help='automatic mixed precision: bfloat16 autocast on a CPU with AMX / AVX512-BF16 and on '
+        'CUDA (MixedPrecisionOptimWrapper); float32 with a log line where neither is possible')
+    parser.add_argument(
+        '--amp-dtype',
+        choices=['auto', 'bfloat16', 'float16'],
+        default='auto',
+        help='with --amp: auto (bfloat16 where supported, else float16 on CUDA), bfloat16, or '
+        'float16 (CUDA only, dynamic loss scaling)')
+    parser.add_argument(
+        '--auto-scale-lr', action='store_true', help='scale the learning rate by the actual global batch size')
+    parser.add_argument(
+        '--resume',
+        nargs='?',
+        type=str,
+        const='auto',
+        help='resume from the given checkpoint, or from the newest readable one in work-dir '
+        'when no path is given (a truncated or corrupt one is named and stepped over)')
+    parser.add_argument(
+        '--sync-bn',
+        choices=SYNC_BN_CHOICES,
+        default='none',
+        help='synchronise BatchNorm statistics (the stem BN) across GPUs under DDP')
     add_launch_arguments(parser, 'train_dataloader.batch_size=4')
     return parser.parse_args()
 

@@ -7,12 +7,11 @@ from types import SimpleNamespace
 
 import pytest
 import torch
+from bev_sample_files import write_info, write_samples
 from mmengine.registry import init_default_scope
 
 from projects.SemiBEVSeg.semibevseg.datasets import NuScenesBEVSegDataset
 from projects.SemiBEVSeg.semibevseg.engine import DataLoaderFaultHook
-
-from bev_sample_files import write_info, write_samples
 
 
 class KillWorkerAt:
@@ -43,13 +42,17 @@ def bev_dataset(root: str, pipeline: list, **kwargs) -> NuScenesBEVSegDataset:
     init_default_scope('mmdet3d')
     write_samples(root, num_samples=8)
     write_info(osp.join(root, 'infos.json'), write_samples(root, num_samples=8))
-    return NuScenesBEVSegDataset(ann_file='infos.json', data_root=root, with_label=False, pipeline=pipeline,
-                                 **kwargs)
+    return NuScenesBEVSegDataset(ann_file='infos.json', data_root=root, with_label=False, pipeline=pipeline, **kwargs)
 
 
 def loader(dataset, workers: int = 2) -> torch.utils.data.DataLoader:
-    return torch.utils.data.DataLoader(dataset, batch_size=1, num_workers=workers, collate_fn=lambda batch: batch,
-                                       multiprocessing_context='fork', timeout=120)
+    return torch.utils.data.DataLoader(
+        dataset,
+        batch_size=1,
+        num_workers=workers,
+        collate_fn=lambda batch: batch,
+        multiprocessing_context='fork',
+        timeout=120)
 
 
 def test_killed_worker_is_named_with_its_last_sample(tmp_path) -> None:

@@ -18,13 +18,15 @@ def test_config_datasets_build_and_load(config: str, converted_synthetic: dict) 
     cfg = Config.fromfile(osp.join(REPO_ROOT, 'configs', '_base_', 'datasets', config))
     assert cfg.input_size == (800, 600)
     root = converted_synthetic['data_root']
-    paths = dict(labeled_dataset=converted_synthetic['labeled_info'],
-                 unlabeled_dataset=converted_synthetic['unlabeled_info'], val_dataset=converted_synthetic['val_info'])
+    paths = dict(
+        labeled_dataset=converted_synthetic['labeled_info'],
+        unlabeled_dataset=converted_synthetic['unlabeled_info'],
+        val_dataset=converted_synthetic['val_info'])
     for name, ann_file in paths.items():
         dataset_cfg = cfg[name].copy()
         dataset_cfg.update(data_root=root, ann_file=ann_file)
-        loader = Runner.build_dataloader(dict(cfg.val_dataloader, dataset=dataset_cfg, num_workers=0,
-                                              persistent_workers=False, batch_size=2))
+        loader = Runner.build_dataloader(
+            dict(cfg.val_dataloader, dataset=dataset_cfg, num_workers=0, persistent_workers=False, batch_size=2))
         batch = next(iter(loader))
         assert tuple(batch['inputs']['img'][0].shape) == (3, 600, 800)
         sample = batch['data_samples'][0]

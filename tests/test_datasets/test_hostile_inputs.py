@@ -3,11 +3,10 @@ import copy
 import os.path as osp
 
 import pytest
+from bev_sample_files import write_info, write_samples
 from mmengine.registry import init_default_scope
 
 from projects.SemiBEVSeg.semibevseg.datasets import LabeledUnlabeledDataset, NuScenesBEVSegDataset
-
-from bev_sample_files import write_info, write_samples
 
 PIPELINE = [dict(type='LoadBEVImage')]
 
@@ -62,10 +61,16 @@ def split_files(root: str, labeled_items: list, unlabeled_items: list) -> None:
 
 def semi_dataset(root: str) -> LabeledUnlabeledDataset:
     init_default_scope('mmdet3d')
-    return LabeledUnlabeledDataset(
-        [dict(type='NuScenesBEVSegDataset', ann_file='labeled.json', data_root=root, pipeline=PIPELINE),
-         dict(type='NuScenesBEVSegDataset', ann_file='unlabeled.json', data_root=root, pipeline=PIPELINE,
-              with_label=False)], ignore_keys=['subset'])
+    return LabeledUnlabeledDataset([
+        dict(type='NuScenesBEVSegDataset', ann_file='labeled.json', data_root=root, pipeline=PIPELINE),
+        dict(
+            type='NuScenesBEVSegDataset',
+            ann_file='unlabeled.json',
+            data_root=root,
+            pipeline=PIPELINE,
+            with_label=False)
+    ],
+                                   ignore_keys=['subset'])
 
 
 def test_proper_split_builds(tmp_path) -> None:

@@ -6,12 +6,11 @@ import os.path as osp
 import numpy as np
 import pytest
 import torch
+from bev_sample_files import K, sample_label, write_info, write_samples
 from mmengine.registry import init_default_scope
 
 from projects.SemiBEVSeg.semibevseg.datasets import NuScenesBEVSegDataset
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES, decode_bev_label
-
-from bev_sample_files import K, sample_label, write_info, write_samples
 
 init_default_scope('mmdet3d')  # the configs' default_scope, so pipelines find the project's transforms
 
@@ -58,8 +57,8 @@ def test_unlabeled_dataset_never_opens_a_label_file(tmp_path) -> None:
     # Remove every label: an unlabeled dataset (same pipeline with LoadBEVLabel) must still load.
     for name in os.listdir(tmp_path / 'bev_labels'):
         os.remove(tmp_path / 'bev_labels' / name)
-    dataset = NuScenesBEVSegDataset(ann_file='unlabeled.json', data_root=str(tmp_path), with_label=False,
-                                    pipeline=PIPELINE)
+    dataset = NuScenesBEVSegDataset(
+        ann_file='unlabeled.json', data_root=str(tmp_path), with_label=False, pipeline=PIPELINE)
     sample = dataset[0]
     assert sample['data_samples'].metainfo['is_labeled'] is False
     assert 'gt_bev_seg' not in sample['data_samples']
@@ -114,6 +113,6 @@ def test_converted_synthetic_world_loads_with_and_without_labels(converted_synth
     assert tuple(sample['inputs']['img'].shape) == (3, 300, 400)
     label = sample['data_samples'].gt_bev_seg
     assert label.label.shape == (14, 196, 200) and label.valid.any() and label.label.any()
-    unlabeled = NuScenesBEVSegDataset(ann_file=converted_synthetic['unlabeled_info'], data_root=root,
-                                      with_label=False, pipeline=PIPELINE)
+    unlabeled = NuScenesBEVSegDataset(
+        ann_file=converted_synthetic['unlabeled_info'], data_root=root, with_label=False, pipeline=PIPELINE)
     assert 'gt_bev_seg' not in unlabeled[0]['data_samples']

@@ -28,8 +28,7 @@ def test_every_batch_on_every_rank_is_half_labeled(monkeypatch: pytest.MonkeyPat
 
 def test_ranks_draw_disjoint_samples_within_an_epoch(monkeypatch: pytest.MonkeyPatch) -> None:
     # 3 batches x 2 labeled per rank = 6 of the 12 labeled samples per rank: together one labeled epoch.
-    seen = [set(itertools.chain.from_iterable(rank_batches(monkeypatch, rank, 2, num_batches=3)))
-            for rank in range(2)]
+    seen = [set(itertools.chain.from_iterable(rank_batches(monkeypatch, rank, 2, num_batches=3))) for rank in range(2)]
     labeled = [{index for index in ranks if index < NUM_LABELED} for ranks in seen]
     assert not labeled[0] & labeled[1]
     assert labeled[0] | labeled[1] == set(range(NUM_LABELED))

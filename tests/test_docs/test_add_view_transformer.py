@@ -15,8 +15,7 @@ import torch
 from mmengine.config import Config
 from mmengine.registry import init_default_scope
 
-from projects.SemiBEVSeg.semibevseg.structures import (feature_centre_pixel, flip_bev, flip_intrinsics,
-                                                       scale_intrinsics)
+from projects.SemiBEVSeg.semibevseg.structures import feature_centre_pixel, flip_bev, flip_intrinsics, scale_intrinsics
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DOC = REPO_ROOT / 'docs' / 'add_view_transformer.md'
@@ -55,8 +54,8 @@ def centre_tap_pyramid():
 
 def make_vt(example_module, level: int, in_channels: int, seed: int = 0):
     torch.manual_seed(seed)
-    return example_module.GroundPlaneViewTransformer(in_channels=in_channels, camera_height=1.5, level=level,
-                                                     stride=STRIDES[level]).eval()
+    return example_module.GroundPlaneViewTransformer(
+        in_channels=in_channels, camera_height=1.5, level=level, stride=STRIDES[level]).eval()
 
 
 def ground_pixels(vt, K: np.ndarray):
@@ -69,9 +68,15 @@ def test_example_builds_inside_the_cpu_segmentor(example_module) -> None:
     from mmdet3d.registry import MODELS
     init_default_scope('mmdet3d')
     cfg = Config.fromfile(str(CPU_CONFIG))
-    cfg.model.view_transformer = dict(type='GroundPlaneViewTransformer', in_channels=128, camera_height=1.5,
-                                      level=0, stride=8, bev_grid=cfg.bev_grid, feature_resolution=0.5,
-                                      out_channels=64)
+    cfg.model.view_transformer = dict(
+        type='GroundPlaneViewTransformer',
+        in_channels=128,
+        camera_height=1.5,
+        level=0,
+        stride=8,
+        bev_grid=cfg.bev_grid,
+        feature_resolution=0.5,
+        out_channels=64)
     model = MODELS.build(cfg.model).eval()
     imgs = torch.randn(2, 3, 300, 400)
     with torch.no_grad():
@@ -109,8 +114,8 @@ def test_each_cell_reads_the_pixel_its_ground_point_projects_to(example_module, 
 
 
 @pytest.mark.parametrize('height, width', SIZES)
-def test_a_dot_reaches_the_cell_whose_ground_point_projects_onto_it_on_every_level(
-        example_module, centre_tap_pyramid, height: int, width: int) -> None:
+def test_a_dot_reaches_the_cell_whose_ground_point_projects_onto_it_on_every_level(example_module, centre_tap_pyramid,
+                                                                                   height: int, width: int) -> None:
     for level, stride in enumerate(STRIDES):
         vt = make_vt(example_module, level, in_channels=1)
         row, column = math.ceil(height / stride) // 2, math.ceil(width / stride) // 2
@@ -152,12 +157,14 @@ def ramp_levels(batch: int, channels: int, height: int, width: int, mirrored: bo
 
 @pytest.mark.parametrize('level', [0, 2])
 @pytest.mark.parametrize('height, width', SIZES)
-def test_the_flipped_images_features_and_flipped_k_give_the_flipped_bev_feature(
-        example_module, level: int, height: int, width: int) -> None:
+def test_the_flipped_images_features_and_flipped_k_give_the_flipped_bev_feature(example_module, level: int, height: int,
+                                                                                width: int) -> None:
     vt = make_vt(example_module, level, in_channels=8)
     stride = STRIDES[level]
-    K_np = scale_intrinsics(np.stack([K.double().numpy(), K.double().numpy() * np.array(
-        [[0.9, 1, 1.06], [1, 1.1, 0.95], [1, 1, 1]])]), width / 400, height / 300)
+    K_np = scale_intrinsics(
+        np.stack([K.double().numpy(),
+                  K.double().numpy() * np.array([[0.9, 1, 1.06], [1, 1.1, 0.95], [1, 1, 1]])]), width / 400,
+        height / 300)
     K_batch = torch.tensor(K_np, dtype=torch.float32)
     flipped_K = flip_intrinsics(K_batch, width)
     with torch.no_grad():
@@ -166,8 +173,11 @@ def test_the_flipped_images_features_and_flipped_k_give_the_flipped_bev_feature(
         bev_of_flipped = vt(ramp_levels(2, 8, height, width, mirrored=True), flipped_K, (height, width))
         # Column-constant content is consistent on every cell, the image's border cells included.
         constant = [torch.ones_like(feature) for feature in levels]
-        torch.testing.assert_close(vt(constant, flipped_K, (height, width)),
-                                   flip_bev(vt(constant, K_batch, (height, width))), rtol=1e-5, atol=1e-5)
+        torch.testing.assert_close(
+            vt(constant, flipped_K, (height, width)),
+            flip_bev(vt(constant, K_batch, (height, width))),
+            rtol=1e-5,
+            atol=1e-5)
         # The flipped feature map is not what the network computes on the flipped image (its column j holds
         # the original's W_l - 1 - j, computed at s (W_l - 1 - j) + 0.5, not at W - s j - 0.5): it must fail.
         bev_wrong = vt([feature.flip(-1) for feature in levels], flipped_K, (height, width))
@@ -183,6 +193,5 @@ def test_the_flipped_images_features_and_flipped_k_give_the_flipped_bev_feature(
     interior = torch.from_numpy(interior)
     scale = bev.abs().max().item()
     # Compared on the original's cells: flip_bev maps the flipped view's cell X - 1 - j onto cell j.
-    torch.testing.assert_close(flip_bev(bev_of_flipped)[..., interior], bev[..., interior], rtol=0,
-                               atol=1e-5 * scale)
+    torch.testing.assert_close(flip_bev(bev_of_flipped)[..., interior], bev[..., interior], rtol=0, atol=1e-5 * scale)
     assert (flip_bev(bev_wrong) - bev)[..., interior].abs().max() > 1e-3 * scale

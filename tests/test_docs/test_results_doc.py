@@ -14,9 +14,10 @@ def test_every_config_named_in_the_results_page_exists() -> None:
     for name in names:
         if name.startswith(('tools/', 'projects/')):
             continue
-        candidates = [REPO_ROOT / name, REPO_ROOT / 'configs' / name,
-                      REPO_ROOT / 'configs' / 'semibevseg' / 'ablations' / name,
-                      REPO_ROOT / 'configs' / '_base_' / 'schedules' / Path(name).name]
+        candidates = [
+            REPO_ROOT / name, REPO_ROOT / 'configs' / name, REPO_ROOT / 'configs' / 'semibevseg' / 'ablations' / name,
+            REPO_ROOT / 'configs' / '_base_' / 'schedules' / Path(name).name
+        ]
         if not any(path.is_file() for path in candidates):
             missing.append(name)
     assert not missing, f'docs/results.md names configs that do not exist: {missing}'

@@ -7,19 +7,19 @@ import sys
 
 import pytest
 import torch
+from simulated_full_disk import SimulatedFullDisk
+from toy_runner import build_toy_runner
 
 from projects.SemiBEVSeg.semibevseg.engine import AtomicLocalBackend, find_resumable_checkpoint
 from projects.SemiBEVSeg.semibevseg.fileio import DiskFullError
-from simulated_full_disk import SimulatedFullDisk
-from toy_runner import build_toy_runner
 
 TOY_SCRIPT = os.path.join(os.path.dirname(__file__), 'toy_runner.py')
 PREEMPTED_EXIT_STATUS = 75
 
 
 def run_toy(work_dir: str, mode: str, max_iters: int = 4) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, TOY_SCRIPT, work_dir, mode, str(max_iters)], capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, TOY_SCRIPT, work_dir, mode, str(max_iters)], capture_output=True, text=True, timeout=300)
 
 
 def last_checkpoint(work_dir: str) -> str:

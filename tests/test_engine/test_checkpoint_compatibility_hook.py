@@ -14,7 +14,8 @@ REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 PON_CPU = os.path.join(REPO_ROOT, 'configs', 'pon', 'pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py')
 SEMI_CPU = os.path.join(REPO_ROOT, 'configs', 'semibevseg',
                         'semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py')
-BEVFORMER_CPU = os.path.join(REPO_ROOT, 'configs', 'bevformer', 'pon_bevformer-vt_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py')
+BEVFORMER_CPU = os.path.join(REPO_ROOT, 'configs', 'bevformer',
+                             'pon_bevformer-vt_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py')
 
 
 def build(path: str, **model_overrides):
@@ -30,8 +31,7 @@ def pon_checkpoint() -> dict:
 
 
 def check(model, checkpoint: dict) -> None:
-    CheckpointCompatibilityHook().after_load_checkpoint(SimpleNamespace(model=model, _load_from='pon.pth'),
-                                                        checkpoint)
+    CheckpointCompatibilityHook().after_load_checkpoint(SimpleNamespace(model=model, _load_from='pon.pth'), checkpoint)
 
 
 def test_matching_checkpoint_passes(pon_checkpoint: dict) -> None:
@@ -43,8 +43,10 @@ def test_supervised_checkpoint_fits_teacher_and_student(pon_checkpoint: dict) ->
 
 
 def test_checkpoint_of_another_view_transformer_is_refused(pon_checkpoint: dict) -> None:
-    with pytest.raises(ValueError, match=r'pon.pth does not fit BEVSegmentor: \d+ model entries are not in it '
-                                         r"\(e.g. \['view_transformer"):
+    with pytest.raises(
+            ValueError,
+            match=r'pon.pth does not fit BEVSegmentor: \d+ model entries are not in it '
+            r"\(e.g. \['view_transformer"):
         check(build(BEVFORMER_CPU), pon_checkpoint)
 
 

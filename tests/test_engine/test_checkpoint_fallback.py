@@ -7,9 +7,9 @@ import sys
 
 import pytest
 import torch
+from toy_runner import REPO_ROOT, TOY_CONFIG
 
 from projects.SemiBEVSeg.semibevseg.engine import NoReadableCheckpointError, find_resumable_checkpoint
-from toy_runner import REPO_ROOT, TOY_CONFIG
 
 STATE = dict(meta=dict(iter=0), state_dict=dict(weight=torch.arange(4000.0)))
 
@@ -79,17 +79,27 @@ def test_train_tool_fails_naming_every_unreadable_checkpoint(tmp_path) -> None:
     for path in paths:
         truncate(path)
     config = os.path.join(REPO_ROOT, 'configs', 'pon', 'pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py')
-    result = subprocess.run([sys.executable, os.path.join(REPO_ROOT, 'tools', 'train.py'), config, '--work-dir',
-                             work_dir, '--resume'], cwd=REPO_ROOT, capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [sys.executable,
+         os.path.join(REPO_ROOT, 'tools', 'train.py'), config, '--work-dir', work_dir, '--resume'],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300)
     assert result.returncode == 1
     assert 'no readable checkpoint' in result.stderr and all(path in result.stderr for path in paths)
 
 
 def train_toy(work_dir: str, *extra: str) -> subprocess.CompletedProcess:
     environment = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.dirname(TOY_CONFIG), REPO_ROOT]))
-    result = subprocess.run([sys.executable, os.path.join(REPO_ROOT, 'tools', 'train.py'), TOY_CONFIG,
-                             '--work-dir', work_dir, *extra], cwd=REPO_ROOT, capture_output=True, text=True,
-                            timeout=300, env=environment)
+    result = subprocess.run(
+        [sys.executable,
+         os.path.join(REPO_ROOT, 'tools', 'train.py'), TOY_CONFIG, '--work-dir', work_dir, *extra],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=environment)
     assert result.returncode == 0, result.stderr[-3000:]
     return result
 

@@ -42,7 +42,7 @@ class ToyRegressor(BaseModel):
     def forward(self, inputs: torch.Tensor, target: torch.Tensor, mode: str = 'tensor'):
         prediction = self.linear(self.norm(inputs)).squeeze(-1)
         if mode == 'loss':
-            return dict(loss=((prediction - target) ** 2).mean())
+            return dict(loss=((prediction - target)**2).mean())
         return prediction
 
 
@@ -51,12 +51,17 @@ def build_runner(work_dir: str, max_iters: int, resume: bool = False, load_from:
     return Runner(
         model=ToyRegressor(),
         work_dir=work_dir,
-        train_dataloader=dict(dataset=ToyRegressionDataset(), sampler=dict(type=DefaultSampler, shuffle=True),
-                              batch_size=2, num_workers=0, collate_fn=dict(type='default_collate')),
+        train_dataloader=dict(
+            dataset=ToyRegressionDataset(),
+            sampler=dict(type=DefaultSampler, shuffle=True),
+            batch_size=2,
+            num_workers=0,
+            collate_fn=dict(type='default_collate')),
         optim_wrapper=dict(optimizer=dict(type='Adam', lr=1e-2)),
         train_cfg=dict(by_epoch=False, max_iters=max_iters),
-        default_hooks=dict(checkpoint=dict(type='CheckpointHook', interval=3, by_epoch=False),
-                           logger=dict(type='LoggerHook', interval=1)),
+        default_hooks=dict(
+            checkpoint=dict(type='CheckpointHook', interval=3, by_epoch=False),
+            logger=dict(type='LoggerHook', interval=1)),
         randomness=dict(seed=0),
         resume=resume,
         load_from=load_from,
@@ -89,7 +94,9 @@ def test_fresh_process_loads_a_runner_checkpoint(tmp_path) -> None:
     build_runner(work_dir, max_iters=3).train()
     code = ('import torch, projects.SemiBEVSeg.semibevseg; '
             f'print(torch.load({os.path.join(work_dir, "iter_3.pth")!r}, map_location="cpu")["meta"]["iter"])')
-    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+    result = subprocess.run([sys.executable, '-c', code],
+                            capture_output=True,
+                            text=True,
                             cwd=os.path.join(os.path.dirname(__file__), '..', '..'))
     assert result.returncode == 0, result.stderr[-2000:]
     assert result.stdout.strip().endswith('3')
@@ -105,8 +112,9 @@ def test_load_from_warm_starts_weights(tmp_path) -> None:
 
 
 class _Payload:
+
     def __reduce__(self):
-        return (os.system, ('echo pwned > /dev/null',))
+        return (os.system, ('echo pwned > /dev/null', ))
 
 
 def test_checkpoint_with_arbitrary_object_is_refused(tmp_path) -> None:

@@ -131,8 +131,11 @@ def toy_runner(work_dir, max_iters: int, resume: bool = False):
     return Runner(
         model=ToyTeacherStudentModel(),
         work_dir=str(work_dir),
-        train_dataloader=dict(dataset=dataset, sampler=dict(type='DefaultSampler', shuffle=False), batch_size=2,
-                              collate_fn=dict(type='default_collate')),
+        train_dataloader=dict(
+            dataset=dataset,
+            sampler=dict(type='DefaultSampler', shuffle=False),
+            batch_size=2,
+            collate_fn=dict(type='default_collate')),
         optim_wrapper=dict(optimizer=dict(type='SGD', lr=0.5)),
         train_cfg=dict(by_epoch=False, max_iters=max_iters),
         custom_hooks=[EMAWarmupMeanTeacherHook(max_decay=0.999)],

@@ -22,8 +22,7 @@ class TinyNet(nn.Module):
 
 def build(model: nn.Module, **kwargs) -> MixedPrecisionOptimWrapper:
     DefaultScope.get_instance('test-mixed-precision', scope_name='mmdet3d')
-    cfg = dict(type='MixedPrecisionOptimWrapper', optimizer=dict(type='Adam', lr=1e-3), device_type='cpu',
-               **kwargs)
+    cfg = dict(type='MixedPrecisionOptimWrapper', optimizer=dict(type='Adam', lr=1e-3), device_type='cpu', **kwargs)
     return build_optim_wrapper(model, cfg)
 
 

@@ -17,6 +17,7 @@ NAN_SAMPLE = 5  # with batches of 2 in order, iteration 3 holds samples 4 and 5
 
 
 class ProbeDataset(Dataset):
+
     def __len__(self) -> int:
         return 8
 
@@ -47,12 +48,17 @@ def train(work_dir: str, policy: str) -> Runner:
     runner = Runner(
         model=ToyMeanTeacher(),
         work_dir=work_dir,
-        train_dataloader=dict(dataset=ProbeDataset(), sampler=dict(type=DefaultSampler, shuffle=False),
-                              batch_size=2, num_workers=0, collate_fn=dict(type='default_collate')),
+        train_dataloader=dict(
+            dataset=ProbeDataset(),
+            sampler=dict(type=DefaultSampler, shuffle=False),
+            batch_size=2,
+            num_workers=0,
+            collate_fn=dict(type='default_collate')),
         optim_wrapper=dict(optimizer=dict(type='SGD', lr=1e-3)),
         train_cfg=dict(by_epoch=False, max_iters=4),
-        default_hooks=dict(checkpoint=dict(type='CheckpointHook', interval=2, by_epoch=False),
-                           non_finite_loss=dict(type='NonFiniteLossHook', policy=policy)),
+        default_hooks=dict(
+            checkpoint=dict(type='CheckpointHook', interval=2, by_epoch=False),
+            non_finite_loss=dict(type='NonFiniteLossHook', policy=policy)),
         custom_hooks=[dict(type='mmdet.MeanTeacherHook', momentum=0.5, interval=1)],
         default_scope='mmdet3d',
         experiment_name=f'non_finite_{policy}')

@@ -18,12 +18,11 @@ REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 if REPO_ROOT not in sys.path:
     sys.path.insert(0, REPO_ROOT)
 
-import projects.SemiBEVSeg.semibevseg  # noqa: E402,F401  (registers the hooks)
+from mmdet3d.registry import DATASETS, MODELS  # noqa: E402
 from mmengine.model import BaseModel  # noqa: E402
 from mmengine.runner import Runner  # noqa: E402
 
-
-from mmdet3d.registry import DATASETS, MODELS  # noqa: E402
+import projects.SemiBEVSeg.semibevseg  # noqa: E402,F401  (registers the hooks)
 
 TOY_CONFIG = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'toy_config.py')
 
@@ -43,7 +42,7 @@ class ToyModel(BaseModel):
     def forward(self, inputs: torch.Tensor, labels: Optional[torch.Tensor] = None, mode: str = 'tensor') -> Any:
         outputs = self.linear(inputs)
         if mode == 'loss':
-            return dict(loss=((outputs - labels) ** 2).mean())
+            return dict(loss=((outputs - labels)**2).mean())
         return outputs
 
 
@@ -63,21 +62,35 @@ class ToyDataset(torch.utils.data.Dataset):
         return dict(inputs=self.inputs[index], labels=self.labels[index])
 
 
-def build_toy_runner(work_dir: str, max_iters: int = 4, checkpoint: Optional[dict] = None,
-                     custom_hooks: Optional[List[dict]] = None, resume: bool = False,
+def build_toy_runner(work_dir: str,
+                     max_iters: int = 4,
+                     checkpoint: Optional[dict] = None,
+                     custom_hooks: Optional[List[dict]] = None,
+                     resume: bool = False,
                      load_from: Optional[str] = None) -> Runner:
     """A Runner with the project's AtomicCheckpointHook (every iteration by default) and PreemptionHook."""
     checkpoint = dict(dict(type='AtomicCheckpointHook', interval=1, by_epoch=False), **(checkpoint or {}))
     return Runner(
-        model=ToyModel(), work_dir=work_dir, experiment_name=f'toy-{uuid.uuid4().hex[:8]}',
-        train_dataloader=dict(dataset=ToyDataset(), sampler=dict(type='DefaultSampler', shuffle=True),
-                              batch_size=2, num_workers=0, collate_fn=dict(type='default_collate')),
+        model=ToyModel(),
+        work_dir=work_dir,
+        experiment_name=f'toy-{uuid.uuid4().hex[:8]}',
+        train_dataloader=dict(
+            dataset=ToyDataset(),
+            sampler=dict(type='DefaultSampler', shuffle=True),
+            batch_size=2,
+            num_workers=0,
+            collate_fn=dict(type='default_collate')),
         optim_wrapper=dict(optimizer=dict(type='SGD', lr=0.1, momentum=0.9)),
         train_cfg=dict(by_epoch=False, max_iters=max_iters),
-        default_hooks=dict(checkpoint=checkpoint, logger=dict(type='LoggerHook', interval=1),
-                           preemption=dict(type='PreemptionHook')),
-        custom_hooks=custom_hooks or [], default_scope='mmdet3d', randomness=dict(seed=0), resume=resume,
-        load_from=load_from, log_level='WARNING', visualizer=dict(type='Visualizer', vis_backends=[]))
+        default_hooks=dict(
+            checkpoint=checkpoint, logger=dict(type='LoggerHook', interval=1), preemption=dict(type='PreemptionHook')),
+        custom_hooks=custom_hooks or [],
+        default_scope='mmdet3d',
+        randomness=dict(seed=0),
+        resume=resume,
+        load_from=load_from,
+        log_level='WARNING',
+        visualizer=dict(type='Visualizer', vis_backends=[]))
 
 
 def _patch_writes_of(name: str, action: Callable[[], None]) -> None:
@@ -109,8 +122,8 @@ def main() -> None:
         custom_hooks = [dict(type='SignalAtIterationHook', iteration=2)]
         _patch_writes_of('iter_2.pth', lambda: os.kill(os.getpid(), signal.SIGTERM))
     checkpoint = dict(interval=1000) if mode == 'sigterm-twice' else None
-    runner = build_toy_runner(work_dir, max_iters, checkpoint=checkpoint, custom_hooks=custom_hooks,
-                              resume=mode == 'resume')
+    runner = build_toy_runner(
+        work_dir, max_iters, checkpoint=checkpoint, custom_hooks=custom_hooks, resume=mode == 'resume')
     from projects.SemiBEVSeg.semibevseg.engine import PREEMPTED_EXIT_STATUS, TrainingPreempted
     try:
         runner.train()

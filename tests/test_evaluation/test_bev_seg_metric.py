@@ -39,8 +39,11 @@ def sample(gt: dict, pred: dict, invalid=(), probs: bool = False) -> dict:
 # Hand counts (TP, FP, FN): a: TP (0,0),(1,1); FP (2,2) ((3,0) is invalid); FN (0,1) -> 2/4.
 #                          b: no ground truth, one FP -> nan, not in mIoU.
 #                          c: FN (2,0),(2,1) ((3,0) invalid) -> 0.
-HAND_SAMPLE = sample(gt=dict(a=[(0, 0), (0, 1), (1, 1)], c=[(2, 0), (2, 1), (3, 0)]),
-                     pred=dict(a=[(0, 0), (1, 1), (2, 2), (3, 0)], b=[(1, 0)]), invalid=[(3, 0)], probs=True)
+HAND_SAMPLE = sample(
+    gt=dict(a=[(0, 0), (0, 1), (1, 1)], c=[(2, 0), (2, 1), (3, 0)]),
+    pred=dict(a=[(0, 0), (1, 1), (2, 2), (3, 0)], b=[(1, 0)]),
+    invalid=[(3, 0)],
+    probs=True)
 
 
 def make_metric(**kwargs) -> BEVSegMetric:
@@ -84,8 +87,11 @@ def test_per_class_table_is_logged(tmp_path) -> None:
 
 # Two ranks: rank 0 predicts class a well on a big area, rank 1 badly on a small one.
 RANK_SAMPLES = [
-    [sample(gt=dict(a=[(r, c) for r in range(4) for c in range(3)]),
-            pred=dict(a=[(r, c) for r in range(4) for c in range(3)]))],  # TP 12
+    [
+        sample(
+            gt=dict(a=[(r, c) for r in range(4) for c in range(3)]),
+            pred=dict(a=[(r, c) for r in range(4) for c in range(3)]))
+    ],  # TP 12
     [sample(gt=dict(a=[(0, 0), (0, 1)]), pred=dict(a=[(0, 1), (1, 1), (1, 2)]))],  # TP 1, FP 2, FN 1
 ]
 

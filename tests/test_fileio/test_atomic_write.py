@@ -8,13 +8,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from killed_writer import kill_during_write
 from matplotlib.figure import Figure
+from simulated_full_disk import SimulatedFullDisk
 
 from projects.SemiBEVSeg.semibevseg.fileio import (TEMPORARY_NAME, DiskFullError, open_atomic, write_bytes_atomic,
                                                    write_figure_atomic, write_image_atomic, write_json_atomic,
                                                    write_text_atomic)
-from killed_writer import kill_during_write
-from simulated_full_disk import SimulatedFullDisk
 
 
 def test_each_kind_of_content_reads_back(tmp_path: Path) -> None:

@@ -39,8 +39,7 @@ def test_bev_to_camera_affine_maps_cell_centres() -> None:
     assert point[0] == pytest.approx(x[11, 7]) and point[1] == pytest.approx(z[11, 7])
 
 
-@pytest.mark.parametrize('kwargs', [dict(resolution=0.0), dict(x_min=0.0, x_max=-1.0),
-                                    dict(resolution=0.3)])
+@pytest.mark.parametrize('kwargs', [dict(resolution=0.0), dict(x_min=0.0, x_max=-1.0), dict(resolution=0.3)])
 def test_invalid_grids_are_refused(kwargs) -> None:
     with pytest.raises(ValueError):
         BEVGrid(**kwargs)

@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
 
-from projects.SemiBEVSeg.semibevseg.structures import (BEV_CLASSES, INVALID_BIT, decode_bev_label,
-                                                       encode_bev_label)
+from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES, INVALID_BIT, decode_bev_label, encode_bev_label
 
 
 def test_codec_round_trips_every_bit() -> None:

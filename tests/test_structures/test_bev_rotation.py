@@ -7,8 +7,7 @@ import pytest
 import torch
 
 from projects.SemiBEVSeg.semibevseg.structures import (BEVGrid, bev_rotation_matrix, bev_rotation_sources,
-                                                       homography_to_cv2, rotate_bev_label, warp_bev_maps,
-                                                       yaw_rotation)
+                                                       homography_to_cv2, rotate_bev_label, warp_bev_maps, yaw_rotation)
 
 GRID = BEVGrid()  # x in [-25, 25], z in [1, 50], 0.25 m: 196 x 200
 # A camera yawed right by +90 deg sees the point 20.125 m to its right (x = 20.125, z = 5.125: row 16,
@@ -28,8 +27,11 @@ def test_the_matrix_is_the_x_z_block_of_the_camera_yaw() -> None:
         alpha = math.radians(degrees)
         expected = yaw_rotation(alpha)[np.ix_([0, 2], [0, 2])]
         np.testing.assert_array_equal(bev_rotation_matrix(alpha), expected)
-        np.testing.assert_allclose(bev_rotation_matrix(torch.tensor([alpha, alpha], dtype=torch.float64)).numpy(),
-                                   np.stack([expected, expected]), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(
+            bev_rotation_matrix(torch.tensor([alpha, alpha], dtype=torch.float64)).numpy(),
+            np.stack([expected, expected]),
+            rtol=0,
+            atol=1e-15)
     x, z = GRID.cell_centres()
     assert GRID.x_centres()[SOURCE_CELL[1]] == 20.125 and GRID.z_centres()[SOURCE_CELL[0]] == 5.125
     assert GRID.x_centres()[TARGET_CELL[1]] == -5.125 and GRID.z_centres()[TARGET_CELL[0]] == 20.125
@@ -57,8 +59,7 @@ def test_a_map_warped_by_plus_90_degrees_moves_to_the_known_cell(mode: str) -> N
     assert warped[(0, 0, *TARGET_CELL)] == pytest.approx(1.0, abs=1e-5)  # cell centre onto cell centre
     # Coarser maps of the same extents (the 98 x 100 features) rotate about the same camera origin.
     coarse = torch.nn.functional.avg_pool2d(bev, 2)
-    coarse_warped, _ = warp_bev_maps(coarse, torch.from_numpy(bev_rotation_matrix(math.radians(90)))[None], GRID,
-                                     mode)
+    coarse_warped, _ = warp_bev_maps(coarse, torch.from_numpy(bev_rotation_matrix(math.radians(90)))[None], GRID, mode)
     assert torch.nonzero(coarse_warped[0, 0] > 0.1).tolist() == [[TARGET_CELL[0] // 2, TARGET_CELL[1] // 2]]
 
 
@@ -71,8 +72,8 @@ def test_numpy_labels_and_torch_maps_rotate_alike(degrees: float) -> None:
     alpha = math.radians(degrees)
     expected_labels, expected_valid = rotate_bev_label(labels, valid, alpha, GRID)
     maps = torch.from_numpy(np.concatenate([labels, valid[None]])).float()[None]
-    warped, inside = warp_bev_maps(maps, bev_rotation_matrix(torch.tensor([alpha], dtype=torch.float64)), GRID,
-                                   mode='nearest')
+    warped, inside = warp_bev_maps(
+        maps, bev_rotation_matrix(torch.tensor([alpha], dtype=torch.float64)), GRID, mode='nearest')
     warped = (warped[0] > 0.5) & inside[0]
     np.testing.assert_array_equal(warped[:-1].numpy(), expected_labels)
     np.testing.assert_array_equal(warped[-1].numpy(), expected_valid)
@@ -89,7 +90,7 @@ def test_cv2_homography_shifts_pixel_centres_by_half_a_pixel() -> None:
     np.testing.assert_allclose(homography_to_cv2(doubling), [[2.0, 0.0, 0.5], [0.0, 2.0, 0.5], [0.0, 0.0, 1.0]])
     # cv2.resize aligns pixel centres (the continuous convention), so the warp by the doubling reproduces it.
     img = np.random.default_rng(0).random((12, 16)).astype(np.float32)
-    warped = cv2.warpPerspective(img, homography_to_cv2(doubling), (32, 24), flags=cv2.INTER_LINEAR,
-                                 borderMode=cv2.BORDER_REPLICATE)
+    warped = cv2.warpPerspective(
+        img, homography_to_cv2(doubling), (32, 24), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     resized = cv2.resize(img, (32, 24), interpolation=cv2.INTER_LINEAR)
     np.testing.assert_allclose(warped[1:-1, 1:-1], resized[1:-1, 1:-1], atol=0.02)

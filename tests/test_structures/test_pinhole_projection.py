@@ -45,8 +45,8 @@ def test_numpy_and_torch_agree_and_broadcast_per_sample_intrinsics() -> None:
     tensor_pixels = project_to_image(torch.tensor(Ks)[:, None, None], torch.tensor(points))
     assert tensor_pixels.dtype == torch.float64
     np.testing.assert_allclose(tensor_pixels.numpy(), pixels, rtol=1e-12)
-    float_pixels = project_to_image(torch.tensor(Ks, dtype=torch.float32)[:, None, None],
-                                    torch.tensor(points, dtype=torch.float32))
+    float_pixels = project_to_image(
+        torch.tensor(Ks, dtype=torch.float32)[:, None, None], torch.tensor(points, dtype=torch.float32))
     np.testing.assert_allclose(float_pixels.numpy(), pixels, rtol=1e-6, atol=1e-3)
 
 
@@ -64,7 +64,7 @@ def test_float32_is_kept_under_bfloat16_autocast_and_gradients_flow() -> None:
     pixels[:, 0].sum().backward()
     # du / dx = fx / z, du / dz = -fx x / z^2.
     torch.testing.assert_close(points.grad[:, 0], 1000.0 / points.detach()[:, 2])
-    torch.testing.assert_close(points.grad[:, 2], -1000.0 * points.detach()[:, 0] / points.detach()[:, 2] ** 2)
+    torch.testing.assert_close(points.grad[:, 2], -1000.0 * points.detach()[:, 0] / points.detach()[:, 2]**2)
 
 
 def test_depth_clamp_keeps_points_behind_the_camera_finite() -> None:

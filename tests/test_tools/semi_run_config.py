@@ -10,8 +10,8 @@ from typing import Optional
 
 from mmengine.config import Config
 
-from projects.SemiBEVSeg.semibevseg.experiments.config_derivation import (
-    evenly_spaced_subset, replace_data_roots, set_input_size)
+from projects.SemiBEVSeg.semibevseg.experiments.config_derivation import (evenly_spaced_subset, replace_data_roots,
+                                                                          set_input_size)
 
 REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 SEMI_CPU_CONFIG = os.path.join(REPO_ROOT, 'configs', 'semibevseg',

@@ -17,16 +17,20 @@ SEMI_CONFIG = str(REPO_ROOT / 'configs' / 'semibevseg' /
 
 def _data_options(converted: dict) -> list:
     root = converted['data_root'].rstrip('/') + '/'
-    return [f'train_dataloader.dataset.datasets.0.data_root={root}',
-            f'train_dataloader.dataset.datasets.0.ann_file={converted["labeled_info"]}',
-            f'train_dataloader.dataset.datasets.1.data_root={root}',
-            f'train_dataloader.dataset.datasets.1.ann_file={converted["unlabeled_info"]}']
+    return [
+        f'train_dataloader.dataset.datasets.0.data_root={root}',
+        f'train_dataloader.dataset.datasets.0.ann_file={converted["labeled_info"]}',
+        f'train_dataloader.dataset.datasets.1.data_root={root}',
+        f'train_dataloader.dataset.datasets.1.ann_file={converted["unlabeled_info"]}'
+    ]
 
 
 def test_rotated_image_and_rotated_label_side_by_side(converted_synthetic: dict, tmp_path: Path) -> None:
     out_dir = tmp_path / 'browse'
-    written = browse_dataset.main([SEMI_CONFIG, '--out-dir', str(out_dir), '--num', '3', '--force-rotation',
-                                   '--cfg-options', *_data_options(converted_synthetic)])
+    written = browse_dataset.main([
+        SEMI_CONFIG, '--out-dir',
+        str(out_dir), '--num', '3', '--force-rotation', '--cfg-options', *_data_options(converted_synthetic)
+    ])
     assert len(written) == 3 and sorted(osp.basename(p) for p in written) == sorted(p.name for p in out_dir.iterdir())
     assert osp.basename(written[0]).startswith('000000_')
     labeled = cv2.imread(written[0])
@@ -36,6 +40,7 @@ def test_rotated_image_and_rotated_label_side_by_side(converted_synthetic: dict,
     # The label drawn is the rotated one: a label rotated by the pipeline differs from the file's.
     from mmdet3d.registry import DATASETS
     from mmengine.registry import init_default_scope
+
     from projects.SemiBEVSeg.semibevseg.engine import load_config
     cfg = load_config(SEMI_CONFIG, dict(browse_dataset_options(converted_synthetic)))
     init_default_scope('mmdet3d')

@@ -19,8 +19,8 @@ def test_panels_show_labels_in_the_palette_and_invalid_cells_black(converted_syn
     assert len(panels) == 3 and all(name.endswith('.png') for name in panels)
     panel = cv2.cvtColor(cv2.imread(str(tmp_path / panels[0])), cv2.COLOR_BGR2RGB)
     colours = {tuple(colour) for colour in panel.reshape(-1, 3)}
-    assert BEV_PALETTE[0] in colours          # drivable area
-    assert (0, 0, 0) in colours               # invalid cells
+    assert BEV_PALETTE[0] in colours  # drivable area
+    assert (0, 0, 0) in colours  # invalid cells
     assert panel.shape[0] > browse_labels.PANEL_HEIGHT
 
 

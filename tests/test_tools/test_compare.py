@@ -7,13 +7,12 @@ from pathlib import Path
 
 import pytest
 
+from projects.SemiBEVSeg.semibevseg.experiments import (PROTOCOL_METHODS, RESULT_FILE, RUN_RECORD, ProtocolError,
+                                                        ProtocolRun, RunOverrides, run_config, run_state)
+
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
 sys.path.insert(0, osp.join(REPO_ROOT, 'tools', 'experiments'))
 import compare  # noqa: E402
-
-from projects.SemiBEVSeg.semibevseg.experiments import (PROTOCOL_METHODS, RESULT_FILE, RUN_RECORD,  # noqa: E402
-                                                        ProtocolError, ProtocolRun, RunOverrides, run_config,
-                                                        run_state)
 
 # Smoke settings: 4 iterations, a checkpoint every 2, two validation and two test images.
 SMOKE = ['--iters', '4', '--val-interval', '2', '--val-samples', '2', '--test-samples', '2', '--num-workers', '0']
@@ -71,8 +70,7 @@ def test_every_method_has_a_config_per_default_ratio() -> None:
 def test_work_dir_of_another_config_is_refused(tmp_path: Path) -> None:
     world = _fake_world(tmp_path / 'w')
     run = ProtocolRun(PROTOCOL_METHODS['sup-only'], 0.1, 0)
-    cfg = run_config(run, REPO_ROOT, str(tmp_path / 'run'), RunOverrides(data_root=world, max_iters=4,
-                                                                         val_samples=1))
+    cfg = run_config(run, REPO_ROOT, str(tmp_path / 'run'), RunOverrides(data_root=world, max_iters=4, val_samples=1))
     os.makedirs(cfg.work_dir)
     with open(osp.join(cfg.work_dir, RUN_RECORD), 'w') as stream:
         json.dump(dict(fingerprint='0' * 64), stream)
@@ -107,8 +105,10 @@ def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, t
                                                          monkeypatch: pytest.MonkeyPatch, capsys) -> None:
     from mmengine.runner import IterBasedTrainLoop
     work_dir = str(tmp_path / 'protocol')
-    argv = ['--methods', 'sup-only', '--ratios', '0.05', '--seeds', '0', '--data-root', three_way_world,
-            '--work-dir', work_dir, *SMOKE]
+    argv = [
+        '--methods', 'sup-only', '--ratios', '0.05', '--seeds', '0', '--data-root', three_way_world, '--work-dir',
+        work_dir, *SMOKE
+    ]
     run_dir = osp.join(work_dir, 'sup-only_0.05_seed0')
 
     # Session 1 stops (as a killed process would) after the checkpoint of iteration 2.

@@ -19,8 +19,10 @@ NUM_CAMERAS = 36  # 2 scenes x 3 keyframes x 6 cameras in the test world
 
 def output_files(root: str) -> dict:
     """Bytes of everything the converter writes: labels, label stamp, info files."""
-    files = {name: open(osp.join(root, name), 'rb').read() for name in
-             ('semibevseg_infos_train.json', 'semibevseg_infos_val.json') if osp.exists(osp.join(root, name))}
+    files = {
+        name: open(osp.join(root, name), 'rb').read()
+        for name in ('semibevseg_infos_train.json', 'semibevseg_infos_val.json') if osp.exists(osp.join(root, name))
+    }
     label_dir = osp.join(root, 'bev_labels')
     for name in sorted(os.listdir(label_dir)):
         with open(osp.join(label_dir, name), 'rb') as stream:
@@ -48,10 +50,15 @@ def test_run_killed_mid_way_resumes_to_identical_output(synthetic_dataroot: str,
     for attempt in range(3):
         root = link_dataroot(synthetic_dataroot, str(tmp_path / f'killed{attempt}'))
         label_dir = osp.join(root, 'bev_labels')
-        process = subprocess.Popen(
-            [sys.executable, osp.join(REPO_ROOT, 'tools', 'create_data.py'), 'nuscenes', '--root-path', root,
-             '--version', 'v1.0-mini', '--out-dir', root, '--workers', '2', '--no-progress'],
-            cwd=REPO_ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        process = subprocess.Popen([
+            sys.executable,
+            osp.join(REPO_ROOT, 'tools', 'create_data.py'), 'nuscenes', '--root-path', root, '--version', 'v1.0-mini',
+            '--out-dir', root, '--workers', '2', '--no-progress'
+        ],
+                                   cwd=REPO_ROOT,
+                                   start_new_session=True,
+                                   stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL)
         while process.poll() is None:
             if osp.isdir(label_dir) and any(name.endswith('.png') for name in os.listdir(label_dir)):
                 os.killpg(process.pid, signal.SIGKILL)  # the parent and both workers, mid-way
@@ -88,16 +95,18 @@ def first_file(root: str, folder: str, suffix: str) -> str:
     return f'{folder}/{sorted(name for name in os.listdir(osp.join(root, folder)) if name.endswith(suffix))[0]}'
 
 
-@pytest.mark.parametrize('missing', ['v1.0-mini/sample_annotation.json', 'maps/expansion/*.json', 'maps/*.png',
-                                     'samples/CAM_FRONT/*.jpg', 'samples/LIDAR_TOP/*.pcd.bin'])
+@pytest.mark.parametrize('missing', [
+    'v1.0-mini/sample_annotation.json', 'maps/expansion/*.json', 'maps/*.png', 'samples/CAM_FRONT/*.jpg',
+    'samples/LIDAR_TOP/*.pcd.bin'
+])
 def test_missing_input_stops_with_its_path(synthetic_dataroot: str, tmp_path, missing: str, capsys) -> None:
     if '*' in missing:
         folder, suffix = missing.split('/*')
         missing = first_file(synthetic_dataroot, folder, suffix)
     root = broken_root(synthetic_dataroot, str(tmp_path / 'root'), missing)
     with pytest.raises(SystemExit) as error:
-        create_data.main(['nuscenes', '--root-path', root, '--version', 'v1.0-mini', '--out-dir', root,
-                          '--no-progress'])
+        create_data.main(
+            ['nuscenes', '--root-path', root, '--version', 'v1.0-mini', '--out-dir', root, '--no-progress'])
     assert osp.join(root, missing) in str(error.value)
     assert not osp.exists(osp.join(root, 'semibevseg_infos_train.json'))
 
@@ -113,24 +122,27 @@ def test_unknown_version_and_truncated_lidar_are_named(synthetic_dataroot: str, 
     with open(osp.join(root, lidar), 'wb') as stream:
         stream.write(data[:-7])
     with pytest.raises(SystemExit, match=f'lidar file {osp.join(root, lidar)} has .* bytes'):
-        create_data.main(['nuscenes', '--root-path', root, '--version', 'v1.0-mini', '--out-dir', root,
-                          '--no-progress'])
+        create_data.main(
+            ['nuscenes', '--root-path', root, '--version', 'v1.0-mini', '--out-dir', root, '--no-progress'])
 
 
 def test_labels_of_another_protocol_in_the_same_folder_are_refused(converted_synthetic: dict, tmp_path) -> None:
     root = str(tmp_path / 'root')
     shutil.copytree(converted_synthetic['data_root'], root, symlinks=True)
     with pytest.raises(SystemExit, match='already holds labels made with'):
-        create_data.main(['nuscenes', '--root-path', root, '--version', 'v1.0-mini', '--out-dir', root,
-                          '--pon-convex-fill', '--no-progress'])
+        create_data.main([
+            'nuscenes', '--root-path', root, '--version', 'v1.0-mini', '--out-dir', root, '--pon-convex-fill',
+            '--no-progress'
+        ])
 
 
 def test_synthetic_subcommand_reaches_the_generator(tmp_path) -> None:
     # Generation itself is covered by tests/test_datasets/test_synthetic; here the arguments must arrive
     # (a world needs two keyframes per scene: the generator's own check answers before any rendering).
     with pytest.raises(SystemExit, match='samples_per_scene must be at least 2, got 1'):
-        create_data.main(['synthetic', '--out-dir', str(tmp_path / 'world'), '--scenes', '1',
-                          '--samples-per-scene', '1'])
+        create_data.main(
+            ['synthetic', '--out-dir',
+             str(tmp_path / 'world'), '--scenes', '1', '--samples-per-scene', '1'])
     args = create_data.parse_args(['synthetic', '--out-dir', 'x'])
     assert (args.scenes, args.samples_per_scene, args.seed, args.version) == (None, None, 0, 'v1.0-mini')
 
@@ -145,5 +157,5 @@ def test_outdated_map_expansion_is_named(synthetic_dataroot: str, tmp_path) -> N
     with open(osp.join(root, expansion), 'w') as stream:
         json.dump(content, stream)
     with pytest.raises(SystemExit, match=f'map expansion file {osp.join(root, expansion)} could not be loaded'):
-        create_data.main(['nuscenes', '--root-path', root, '--version', 'v1.0-mini', '--out-dir', root,
-                          '--no-progress'])
+        create_data.main(
+            ['nuscenes', '--root-path', root, '--version', 'v1.0-mini', '--out-dir', root, '--no-progress'])

@@ -56,8 +56,12 @@ def val_item(converted_synthetic) -> dict:
 
 def run_demo(*args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, OMP_NUM_THREADS='1')
-    return subprocess.run([sys.executable, 'tools/demo.py', *args], cwd=REPO_ROOT, env=env, capture_output=True,
-                          text=True, timeout=600)
+    return subprocess.run([sys.executable, 'tools/demo.py', *args],
+                          cwd=REPO_ROOT,
+                          env=env,
+                          capture_output=True,
+                          text=True,
+                          timeout=600)
 
 
 def pipeline_probs(converted_synthetic: dict, checkpoint: str, index: int) -> np.ndarray:
@@ -84,12 +88,14 @@ def test_image_mode_matches_the_test_pipeline(converted_synthetic, checkpoints, 
     assert panel is not None and panel.shape[2] == 3 and panel.shape[0] > 300
     saved = np.load(probs_file)
     # 1600 x 900 -> the config's 400 x 300: K scaled per axis, as Resize3D does in the test pipeline.
-    expected_K = scale_intrinsics(np.array(val_item['cam2img']), 400 / val_item['img_width'],
-                                  300 / val_item['img_height'])
+    expected_K = scale_intrinsics(
+        np.array(val_item['cam2img']), 400 / val_item['img_width'], 300 / val_item['img_height'])
     np.testing.assert_allclose(saved['cam2img'], expected_K, rtol=1e-9)
     assert saved['probs'].shape == (14, 196, 200)
-    np.testing.assert_allclose(saved['probs'].astype(np.float32),
-                               pipeline_probs(converted_synthetic, checkpoints['pon'], val_item['index']), atol=2e-3)
+    np.testing.assert_allclose(
+        saved['probs'].astype(np.float32),
+        pipeline_probs(converted_synthetic, checkpoints['pon'], val_item['index']),
+        atol=2e-3)
 
 
 def test_token_mode_reads_image_and_k_from_nuscenes(converted_synthetic, checkpoints, val_item, tmp_path) -> None:
@@ -99,9 +105,9 @@ def test_token_mode_reads_image_and_k_from_nuscenes(converted_synthetic, checkpo
     result = run_demo(val_item['image'], '--intrinsics', *map(str, (fx, fy, cx, cy)), PON_CPU_CONFIG,
                       checkpoints['pon'], '--out', str(tmp_path / 'a.png'), '--save-probs', str(image_probs))
     assert result.returncode == 0, result.stderr[-3000:]
-    result = run_demo('--nuscenes-root', converted_synthetic['data_root'], '--version', 'v1.0-mini', '--token',
-                      val_item['sample_data_token'], PON_CPU_CONFIG, checkpoints['pon'],
-                      '--out', str(tmp_path / 'b.png'), '--save-probs', str(token_probs))
+    result = run_demo('--nuscenes-root', converted_synthetic['data_root'], '--version', 'v1.0-mini',
+                      '--token', val_item['sample_data_token'], PON_CPU_CONFIG, checkpoints['pon'], '--out',
+                      str(tmp_path / 'b.png'), '--save-probs', str(token_probs))
     assert result.returncode == 0, result.stderr[-3000:]
     np.testing.assert_allclose(np.load(token_probs)['probs'], np.load(image_probs)['probs'])
     # The converted label exists, so the token-mode panel adds the ground truth: a wider figure.

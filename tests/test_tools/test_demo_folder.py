@@ -52,13 +52,21 @@ def test_folder_with_a_calibration_per_image_matches_single_image_mode(photos, c
     for name, K in photos['ks'].items():
         (calib_dir / f'{osp.splitext(name)[0]}.json').write_text(json.dumps(dict(cam2img=K)))
     out, probs = tmp_path / 'panels', tmp_path / 'probs'
-    demo.main([str(photos['folder']), '--calib', str(calib_dir), PON_CPU_CONFIG, checkpoint, '--out', str(out),
-               '--save-probs', str(probs)])
+    demo.main([
+        str(photos['folder']), '--calib',
+        str(calib_dir), PON_CPU_CONFIG, checkpoint, '--out',
+        str(out), '--save-probs',
+        str(probs)
+    ])
     assert sorted(p.name for p in out.iterdir()) == ['cam0.png', 'cam1.png']
     assert sorted(p.name for p in probs.iterdir()) == ['cam0.npz', 'cam1.npz']
     single = tmp_path / 'single.npz'
-    demo.main([str(photos['folder'] / 'cam1.jpg'), '--calib', str(calib_dir / 'cam1.json'), PON_CPU_CONFIG,
-               checkpoint, '--out', str(tmp_path / 'single.png'), '--save-probs', str(single)])
+    demo.main([
+        str(photos['folder'] / 'cam1.jpg'), '--calib',
+        str(calib_dir / 'cam1.json'), PON_CPU_CONFIG, checkpoint, '--out',
+        str(tmp_path / 'single.png'), '--save-probs',
+        str(single)
+    ])
     assert np.array_equal(np.load(probs / 'cam1.npz')['probs'], np.load(single)['probs'])
     # Each image used its own K: the two cameras' input intrinsics differ.
     assert not np.allclose(np.load(probs / 'cam0.npz')['cam2img'], np.load(probs / 'cam1.npz')['cam2img'])
@@ -91,8 +99,10 @@ def test_empty_folder_is_named(checkpoint, tmp_path) -> None:
     empty.mkdir()
     (empty / 'readme.md').write_text('no images here')
     with pytest.raises(SystemExit, match=rf"image folder '{empty}' holds no image"):
-        demo.main([str(empty), '--intrinsics', '1000', '1000', '800', '450', PON_CPU_CONFIG, checkpoint,
-                   '--out', str(tmp_path / 'panels')])
+        demo.main([
+            str(empty), '--intrinsics', '1000', '1000', '800', '450', PON_CPU_CONFIG, checkpoint, '--out',
+            str(tmp_path / 'panels')
+        ])
     assert not (tmp_path / 'panels').exists()
 
 
@@ -100,6 +110,8 @@ def test_folder_output_must_not_be_a_file(photos, checkpoint, tmp_path) -> None:
     existing = tmp_path / 'bev.png'
     existing.write_bytes(b'x')
     with pytest.raises(SystemExit, match='must be a folder when IMAGE is a folder'):
-        demo.main([str(photos['folder']), '--intrinsics', '1000', '1000', '800', '450', PON_CPU_CONFIG,
-                   checkpoint, '--out', str(existing)])
+        demo.main([
+            str(photos['folder']), '--intrinsics', '1000', '1000', '800', '450', PON_CPU_CONFIG, checkpoint, '--out',
+            str(existing)
+        ])
     assert existing.read_bytes() == b'x'

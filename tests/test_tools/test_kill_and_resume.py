@@ -18,16 +18,20 @@ def train_command(config: str, work_dir: str, *extra: str) -> list:
 
 
 def run_training(config: str, work_dir: str, *extra: str) -> None:
-    result = subprocess.run(train_command(config, work_dir, *extra), cwd=REPO_ROOT, capture_output=True,
-                            text=True, timeout=900)
+    result = subprocess.run(
+        train_command(config, work_dir, *extra), cwd=REPO_ROOT, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr[-4000:]
 
 
 def kill_after_first_checkpoint(config: str, work_dir: str) -> None:
     log_path = f'{work_dir}.log'
     with open(log_path, 'w') as log:
-        process = subprocess.Popen(train_command(config, work_dir), cwd=REPO_ROOT, stdout=log,
-                                   stderr=subprocess.STDOUT, start_new_session=True)
+        process = subprocess.Popen(
+            train_command(config, work_dir),
+            cwd=REPO_ROOT,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True)
     # mmengine writes `last_checkpoint` after the checkpoint file is complete.
     marker = os.path.join(work_dir, 'last_checkpoint')
     deadline = time.time() + 900

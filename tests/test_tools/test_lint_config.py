@@ -39,9 +39,15 @@ def test_setup_installs_the_lint_tools_and_ci_lints_before_testing() -> None:
 
 def test_lint_script_names_the_missing_tools(tmp_path: Path) -> None:
     missing = tmp_path / 'python'
-    result = subprocess.run(['bash', 'tools/lint.sh'], cwd=REPO_ROOT, env={'LINT_PYTHON': str(missing),
-                                                                          'PATH': '/usr/bin:/bin'},
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(['bash', 'tools/lint.sh'],
+                            cwd=REPO_ROOT,
+                            env={
+                                'LINT_PYTHON': str(missing),
+                                'PATH': '/usr/bin:/bin'
+                            },
+                            capture_output=True,
+                            text=True,
+                            timeout=60)
     assert result.returncode == 2 and 'tools/setup_env.sh' in result.stderr
 
 
@@ -50,8 +56,14 @@ def test_lint_script_refuses_a_python_without_the_pinned_tools(tmp_path: Path) -
     python = tmp_path / 'python'
     python.write_text(f'#!/bin/sh\nexec {sys.executable} -S "$@"\n')
     python.chmod(0o755)
-    result = subprocess.run(['bash', 'tools/lint.sh'], cwd=REPO_ROOT, env={'LINT_PYTHON': str(python),
-                                                                          'PATH': '/usr/bin:/bin'},
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(['bash', 'tools/lint.sh'],
+                            cwd=REPO_ROOT,
+                            env={
+                                'LINT_PYTHON': str(python),
+                                'PATH': '/usr/bin:/bin'
+                            },
+                            capture_output=True,
+                            text=True,
+                            timeout=60)
     assert result.returncode == 2, result.stdout + result.stderr
     assert 'flake8==' in result.stderr and 'not installed' in result.stderr and 'setup_env.sh' in result.stderr

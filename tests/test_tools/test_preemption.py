@@ -23,8 +23,8 @@ def train_command(config: str, work_dir: str, *extra: str) -> list:
 
 
 def run_training(config: str, work_dir: str, *extra: str) -> str:
-    result = subprocess.run(train_command(config, work_dir, *extra), cwd=REPO_ROOT, capture_output=True,
-                            text=True, timeout=900)
+    result = subprocess.run(
+        train_command(config, work_dir, *extra), cwd=REPO_ROOT, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr[-4000:]
     return result.stdout + result.stderr
 
@@ -33,8 +33,11 @@ def preempt_after_first_iteration(config: str, work_dir: str) -> int:
     """Train, send SIGTERM once iteration 1 is logged, check the exit status; the iteration checkpointed."""
     log_path = f'{work_dir}.log'
     with open(log_path, 'w') as log:
-        process = subprocess.Popen(train_command(config, work_dir, *NO_PERIODIC_CHECKPOINTS), cwd=REPO_ROOT,
-                                   stdout=log, stderr=subprocess.STDOUT)
+        process = subprocess.Popen(
+            train_command(config, work_dir, *NO_PERIODIC_CHECKPOINTS),
+            cwd=REPO_ROOT,
+            stdout=log,
+            stderr=subprocess.STDOUT)
     deadline = time.time() + 900
     while f'Iter(train) [1/{MAX_ITERS}]' not in open(log_path).read():
         assert process.poll() is None, open(log_path).read()[-4000:]

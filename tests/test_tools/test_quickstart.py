@@ -29,14 +29,18 @@ quickstart = _load_tool()
 
 def run_quickstart(*args: str, timeout: int = 1800) -> subprocess.CompletedProcess:
     env = dict(os.environ, QUICKSTART_PYTHON=sys.executable, OMP_NUM_THREADS='1')
-    return subprocess.run(['bash', 'tools/quickstart.sh', *args], cwd=REPO_ROOT, env=env, capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(['bash', 'tools/quickstart.sh', *args],
+                          cwd=REPO_ROOT,
+                          env=env,
+                          capture_output=True,
+                          text=True,
+                          timeout=timeout)
 
 
 def test_minimal_quickstart_writes_the_report(tmp_path: Path) -> None:
     out_dir, world = tmp_path / 'quickstart', tmp_path / 'world'
-    result = run_quickstart('--tiny', '--skip-setup', '--workers', '1', '--out-dir', str(out_dir),
-                            '--data-root', str(world))
+    result = run_quickstart('--tiny', '--skip-setup', '--workers', '1', '--out-dir', str(out_dir), '--data-root',
+                            str(world))
     output = result.stdout + result.stderr
     assert result.returncode == 0, output[-6000:]
 
@@ -83,8 +87,9 @@ def test_minimal_quickstart_writes_the_report(tmp_path: Path) -> None:
         image = cv2.imread(str(report / panel))
         assert image is not None and image.shape[2] == 3
     hook_panels = {Path(p).name for p in metrics['files']['hook_panels']}
-    assert {'sup-only_val_batch0_0_4.png', 'semibevseg_val_teacher_batch0_0_4.png',
-            'semibevseg_val_student_batch0_0_4.png'} <= hook_panels
+    assert {
+        'sup-only_val_batch0_0_4.png', 'semibevseg_val_teacher_batch0_0_4.png', 'semibevseg_val_student_batch0_0_4.png'
+    } <= hook_panels
     # The configs that were run are kept next to the report, so the runs can be repeated.
     assert (out_dir / 'configs' / 'sup-only.py').is_file() and (out_dir / 'configs' / 'semibevseg.py').is_file()
 
@@ -103,13 +108,15 @@ def test_minimal_quickstart_writes_the_report(tmp_path: Path) -> None:
 
 def test_bad_knobs_fail_before_any_work(tmp_path: Path) -> None:
     for args, message in ((['--iters', 'ten'], "argument --iters: must be a whole number, got 'ten'"),
-                          (['--iters', '4', '--val-interval', '5'], '1 <= --val-interval <= --iters'),
-                          (['--scenes', '1'], '--scenes must be >= 2'),
+                          (['--iters', '4', '--val-interval',
+                            '5'], '1 <= --val-interval <= --iters'), (['--scenes', '1'], '--scenes must be >= 2'),
                           (['--frobnicate'], 'unrecognized arguments: --frobnicate'),
-                          (['--methods', 'sup-only fixmatch'], "unknown method 'fixmatch' in --methods"),
-                          (['--methods', 'cps cps'], '--methods names a method twice'),
-                          (['--methods', ' '], '--methods is empty'),
-                          (['--seed', '-1'], "argument --seed: must be a whole number, got '-1'")):
+                          (['--methods', 'sup-only fixmatch'],
+                           "unknown method 'fixmatch' in --methods"), (['--methods',
+                                                                        'cps cps'], '--methods names a method twice'),
+                          (['--methods',
+                            ' '], '--methods is empty'), (['--seed',
+                                                           '-1'], "argument --seed: must be a whole number, got '-1'")):
         result = run_quickstart(*args, '--skip-setup', '--out-dir', str(tmp_path / 'out'), timeout=60)
         assert result.returncode == 2, args
         assert message in result.stderr, (args, result.stderr)

@@ -4,8 +4,8 @@ import os.path as osp
 
 import pytest
 
-from projects.SemiBEVSeg.semibevseg.experiments.config_derivation import (
-    derive_short_run_config, scale_ema_horizon, set_input_size)
+from projects.SemiBEVSeg.semibevseg.experiments.config_derivation import (derive_short_run_config, scale_ema_horizon,
+                                                                          set_input_size)
 
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
 
@@ -22,8 +22,8 @@ def data_root(tmp_path) -> str:
 
 
 def test_validation_and_test_subsets_are_separate(data_root: str) -> None:
-    cfg = derive_short_run_config(SEMI_CONFIG, data_root, max_iters=200, val_interval=50, vis_interval=10,
-                                  val_samples=4, test_samples=None)
+    cfg = derive_short_run_config(
+        SEMI_CONFIG, data_root, max_iters=200, val_interval=50, vis_interval=10, val_samples=4, test_samples=None)
     assert cfg.val_dataloader.dataset.indices == [0, 3, 6, 9]  # spread over the split, both ends included
     assert 'indices' not in cfg.test_dataloader.dataset  # the final evaluation sees the whole split
     cfg = derive_short_run_config(SEMI_CONFIG, data_root, 200, 50, 10, val_samples=None, test_samples=2)
@@ -31,8 +31,8 @@ def test_validation_and_test_subsets_are_separate(data_root: str) -> None:
 
 
 def test_schedule_and_teacher_horizon_follow_the_shorter_run(data_root: str) -> None:
-    cfg = derive_short_run_config(SEMI_CONFIG, data_root, max_iters=200, val_interval=50, vis_interval=10,
-                                  cfg_options={'randomness.seed': 3})
+    cfg = derive_short_run_config(
+        SEMI_CONFIG, data_root, max_iters=200, val_interval=50, vis_interval=10, cfg_options={'randomness.seed': 3})
     assert (cfg.train_cfg.max_iters, cfg.train_cfg.val_interval, cfg.randomness.seed) == (200, 50, 3)
     assert cfg.param_scheduler[0].milestones == [150] and cfg.param_scheduler[0].end == 200  # 1500 / 2000 of it
     (teacher_hook, ) = [hook for hook in cfg.custom_hooks if hook.type == 'EMAWarmupMeanTeacherHook']

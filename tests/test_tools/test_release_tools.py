@@ -33,18 +33,29 @@ def test_slurm_test_runs_test_py_under_srun_with_the_slurm_launcher(tmp_path: Pa
     checkpoint = tmp_path / 'iter_10.pth'
     checkpoint.write_bytes(b'x')
     env = dict(os.environ, PATH=f'{fake_bin}:{os.environ["PATH"]}', SRUN_LOG=str(tmp_path / 'srun.log'), GPUS='4')
-    subprocess.run(['bash', 'tools/slurm_test.sh', 'gpu', 'eval', 'CONFIG.py', str(checkpoint), '--out-metrics',
-                    'm.json'], cwd=REPO_ROOT, env=env, check=True, timeout=60)
+    subprocess.run(
+        ['bash', 'tools/slurm_test.sh', 'gpu', 'eval', 'CONFIG.py',
+         str(checkpoint), '--out-metrics', 'm.json'],
+        cwd=REPO_ROOT,
+        env=env,
+        check=True,
+        timeout=60)
     args = (tmp_path / 'srun.log').read_text().split('\n')
     assert args[:3] == ['-p', 'gpu', '--job-name=eval'] and '--gres=gpu:4' in args and '--ntasks=4' in args
     tail = args[args.index(str(REPO_ROOT / 'tools' / 'test.py')):]
-    assert tail[:6] == [str(REPO_ROOT / 'tools' / 'test.py'), 'CONFIG.py', str(checkpoint), '--launcher=slurm',
-                        '--out-metrics', 'm.json']
+    assert tail[:6] == [
+        str(REPO_ROOT / 'tools' / 'test.py'), 'CONFIG.py',
+        str(checkpoint), '--launcher=slurm', '--out-metrics', 'm.json'
+    ]
 
 
 def test_slurm_test_names_a_missing_checkpoint(tmp_path: Path) -> None:
-    result = subprocess.run(['bash', 'tools/slurm_test.sh', 'gpu', 'eval', 'CONFIG.py', str(tmp_path / 'no.pth')],
-                            cwd=REPO_ROOT, capture_output=True, text=True, timeout=60)
+    result = subprocess.run(['bash', 'tools/slurm_test.sh', 'gpu', 'eval', 'CONFIG.py',
+                             str(tmp_path / 'no.pth')],
+                            cwd=REPO_ROOT,
+                            capture_output=True,
+                            text=True,
+                            timeout=60)
     assert result.returncode != 0 and f'checkpoint not found: {tmp_path / "no.pth"}' in result.stderr
 
 
@@ -80,10 +91,17 @@ def semi_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
             parameter.add_(0.5)
     optimizer = torch.optim.Adam(model.student.parameters(), lr=1e-3)
     path = tmp_path_factory.mktemp('semi') / 'iter_20.pth'
-    torch.save(dict(state_dict=model.state_dict(), optimizer=optimizer.state_dict(),
-                    meta=dict(iter=20, cfg='semi config text', hook_msgs=dict(last_ckpt='x'),
-                              dataset_meta=dict(classes=('drivable_area', ))),
-                    message_hub=dict(), param_schedulers=[]), path)
+    torch.save(
+        dict(
+            state_dict=model.state_dict(),
+            optimizer=optimizer.state_dict(),
+            meta=dict(
+                iter=20,
+                cfg='semi config text',
+                hook_msgs=dict(last_ckpt='x'),
+                dataset_meta=dict(classes=('drivable_area', ))),
+            message_hub=dict(),
+            param_schedulers=[]), path)
     return path
 
 
@@ -156,8 +174,11 @@ def test_sync_bn_is_set_for_distributed_gpu_runs_only(capsys) -> None:
 
 
 def test_train_py_offers_sync_bn() -> None:
-    result = subprocess.run([sys.executable, 'tools/train.py', '--help'], cwd=REPO_ROOT, capture_output=True,
-                            text=True, timeout=300)
+    result = subprocess.run([sys.executable, 'tools/train.py', '--help'],
+                            cwd=REPO_ROOT,
+                            capture_output=True,
+                            text=True,
+                            timeout=300)
     assert result.returncode == 0 and '--sync-bn {none,torch,mmcv}' in result.stdout
 
 

@@ -13,8 +13,12 @@ SUP_CPU_CONFIG = REPO_ROOT / 'configs' / 'pon' / 'pon_r18-fpn_1xb2-2k_synthetic-
 
 def run_tool(tool: str, arguments: List[str], cwd: Path) -> subprocess.CompletedProcess:
     environment = {key: value for key, value in os.environ.items() if key != 'PYTHONPATH'}
-    return subprocess.run([sys.executable, str(REPO_ROOT / tool), *arguments], cwd=cwd, env=environment,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, str(REPO_ROOT / tool), *arguments],
+                          cwd=cwd,
+                          env=environment,
+                          capture_output=True,
+                          text=True,
+                          timeout=300)
 
 
 def test_print_config_runs_outside_the_repository(tmp_path: Path) -> None:

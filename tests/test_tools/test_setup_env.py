@@ -14,8 +14,14 @@ import mmcv_build_plan  # noqa: E402
 
 
 def plan(**overrides) -> dict:
-    arguments = dict(torch_version='2.13.0', torch_cuda=None, cuda_available=False, nvcc=None,
-                     python_tag='cp311', machine='x86_64', cache_root='/cache')
+    arguments = dict(
+        torch_version='2.13.0',
+        torch_cuda=None,
+        cuda_available=False,
+        nvcc=None,
+        python_tag='cp311',
+        machine='x86_64',
+        cache_root='/cache')
     arguments.update(overrides)
     return mmcv_build_plan.build_plan(**arguments)
 
@@ -62,8 +68,12 @@ def test_nvcc_is_found_under_cuda_home(tmp_path: Path, monkeypatch: pytest.Monke
 
 def dry_run(cache_root: Path) -> str:
     env = dict(os.environ, SEMIBEVSEG_SETUP_DRY_RUN='1', SEMIBEVSEG_CACHE=str(cache_root))
-    result = subprocess.run(['bash', 'tools/setup_env.sh'], cwd=REPO_ROOT, env=env, capture_output=True,
-                            text=True, timeout=300)
+    result = subprocess.run(['bash', 'tools/setup_env.sh'],
+                            cwd=REPO_ROOT,
+                            env=env,
+                            capture_output=True,
+                            text=True,
+                            timeout=300)
     assert result.returncode == 0, result.stderr
     assert 'ERROR' not in result.stdout + result.stderr and 'NumPy' not in result.stderr
     return result.stdout.strip().splitlines()[-1]

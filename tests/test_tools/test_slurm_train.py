@@ -28,10 +28,13 @@ def run_script(tmp_path, statuses, **environment) -> tuple:
     calls.write_text('')
     status_file.write_text(''.join(f'{status}\n' for status in statuses))
     env = {key: value for key, value in os.environ.items() if not key.startswith('SLURM_')}
-    env.update(PATH=f'{bin_dir}{os.pathsep}{os.environ["PATH"]}', CALLS=str(calls), STATUSES=str(status_file),
-               **environment)
-    result = subprocess.run(['bash', SCRIPT, 'gpu', 'job', 'config.py', 'work', '--amp'], env=env,
-                            capture_output=True, text=True, timeout=60)
+    env.update(
+        PATH=f'{bin_dir}{os.pathsep}{os.environ["PATH"]}', CALLS=str(calls), STATUSES=str(status_file), **environment)
+    result = subprocess.run(['bash', SCRIPT, 'gpu', 'job', 'config.py', 'work', '--amp'],
+                            env=env,
+                            capture_output=True,
+                            text=True,
+                            timeout=60)
     return result, calls.read_text().splitlines()
 
 

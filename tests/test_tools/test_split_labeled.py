@@ -15,10 +15,20 @@ import split_labeled as split_labeled_tool  # noqa: E402
 
 def train_info(path: str, num_scenes: int = 3, keyframes: int = 41) -> str:
     """A train info file shaped like nuScenes: scenes of ~40 keyframes x 6 cameras."""
-    items = [dict(sample_data_token=f's{s}k{k}c{c}', sample_token=f's{s}k{k}', scene_name=f'scene-{s:04d}',
-                  keyframe_index=k, camera=f'CAM{c}', img_path=f'samples/{s}_{k}_{c}.jpg', img_width=1600,
-                  img_height=900, cam2img=[[1, 0, 0], [0, 1, 0], [0, 0, 1]], label_path=f'bev_labels/{s}_{k}_{c}.png')
-             for s in range(num_scenes) for k in range(keyframes - s) for c in range(6)]
+    items = [
+        dict(
+            sample_data_token=f's{s}k{k}c{c}',
+            sample_token=f's{s}k{k}',
+            scene_name=f'scene-{s:04d}',
+            keyframe_index=k,
+            camera=f'CAM{c}',
+            img_path=f'samples/{s}_{k}_{c}.jpg',
+            img_width=1600,
+            img_height=900,
+            cam2img=[[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+            label_path=f'bev_labels/{s}_{k}_{c}.png') for s in range(num_scenes) for k in range(keyframes - s)
+        for c in range(6)
+    ]
     with open(path, 'w') as stream:
         json.dump(dict(metainfo=dict(split='train', label_protocol='exact'), data_list=items), stream)
     return path

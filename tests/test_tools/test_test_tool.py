@@ -41,9 +41,10 @@ def random_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> str:
 
 def _options(converted: dict) -> list:
     root = converted['data_root'].rstrip('/') + '/'
-    return [f'test_dataloader.dataset.data_root={root}', f'test_dataloader.dataset.indices={NUM_TEST_IMAGES}',
-            'test_dataloader.num_workers=0', 'test_dataloader.persistent_workers=False',
-            'test_dataloader.batch_size=2']
+    return [
+        f'test_dataloader.dataset.data_root={root}', f'test_dataloader.dataset.indices={NUM_TEST_IMAGES}',
+        'test_dataloader.num_workers=0', 'test_dataloader.persistent_workers=False', 'test_dataloader.batch_size=2'
+    ]
 
 
 def _exit_message(argv: list) -> str:
@@ -52,14 +53,19 @@ def _exit_message(argv: list) -> str:
     return str(info.value.code)
 
 
-def test_out_dumps_predictions_show_dir_writes_a_panel_per_image_and_metrics_agree(
-        converted_synthetic: dict, random_checkpoint: str, tmp_path: Path) -> None:
+def test_out_dumps_predictions_show_dir_writes_a_panel_per_image_and_metrics_agree(converted_synthetic: dict,
+                                                                                   random_checkpoint: str,
+                                                                                   tmp_path: Path) -> None:
     from projects.SemiBEVSeg.semibevseg.evaluation import load_bev_predictions
     predictions_file, metrics_file = tmp_path / 'out' / 'predictions.pkl', tmp_path / 'metrics.json'
     show_dir = tmp_path / 'panels'
-    test_tool.main([CPU_CONFIG, random_checkpoint, '--work-dir', str(tmp_path / 'work'),
-                    '--out', str(predictions_file), '--out-metrics', str(metrics_file),
-                    '--show-dir', str(show_dir), '--cfg-options', *_options(converted_synthetic)])
+    test_tool.main([
+        CPU_CONFIG, random_checkpoint, '--work-dir',
+        str(tmp_path / 'work'), '--out',
+        str(predictions_file), '--out-metrics',
+        str(metrics_file), '--show-dir',
+        str(show_dir), '--cfg-options', *_options(converted_synthetic)
+    ])
 
     data_list = json.loads(Path(converted_synthetic['val_info']).read_text())['data_list'][:NUM_TEST_IMAGES]
     # One panel per test image (not only every interval-th batch), named after its sample-data token.
@@ -78,8 +84,8 @@ def test_out_dumps_predictions_show_dir_writes_a_panel_per_image_and_metrics_agr
     from projects.SemiBEVSeg.semibevseg.structures import decode_bev_label
     tp = fp = fn = 0
     for prediction, item in zip(predictions, data_list):
-        labels, valid = decode_bev_label(read_bev_label(os.path.join(converted_synthetic['data_root'],
-                                                                     item['label_path'])))
+        labels, valid = decode_bev_label(
+            read_bev_label(os.path.join(converted_synthetic['data_root'], item['label_path'])))
         pred, gt = prediction['pred_label'][0] & valid, labels[0].astype(bool) & valid
         tp, fp, fn = tp + (pred & gt).sum(), fp + (pred & ~gt).sum(), fn + (~pred & gt).sum()
     metrics = json.loads(metrics_file.read_text())
@@ -90,8 +96,10 @@ def test_out_dumps_predictions_show_dir_writes_a_panel_per_image_and_metrics_agr
 def test_unwritable_show_dir_is_named_and_nothing_runs(random_checkpoint: str, tmp_path: Path) -> None:
     blocker = tmp_path / 'a_file'
     blocker.write_text('not a folder')
-    message = _exit_message([CPU_CONFIG, random_checkpoint, '--work-dir', str(tmp_path / 'work'),
-                             '--show-dir', str(blocker / 'panels')])
+    message = _exit_message(
+        [CPU_CONFIG, random_checkpoint, '--work-dir',
+         str(tmp_path / 'work'), '--show-dir',
+         str(blocker / 'panels')])
     assert '--show-dir' in message and str(blocker / 'panels') in message and 'cannot be written' in message
     assert sorted(p.name for p in tmp_path.iterdir()) == ['a_file']  # no work dir, no partial output
 

@@ -80,9 +80,10 @@ def test_teacher_and_student_panels_under_the_teacher_student_loop(converted_syn
 
 def test_hook_refuses_a_bad_interval_and_outputs_without_bev_predictions() -> None:
     from mmdet3d.structures import Det3DDataSample
+
     from projects.SemiBEVSeg.semibevseg.visualization import BEVSegVisualizationHook
     with pytest.raises(ValueError, match='interval must be >= 1'):
         BEVSegVisualizationHook(interval=0)
     with pytest.raises(ValueError, match='has no pred_bev_seg'):
-        BEVSegVisualizationHook().sample_panel(Det3DDataSample(metainfo=dict(img_path='x.jpg')),
-                                               image=np.zeros((4, 4, 3), np.uint8))
+        BEVSegVisualizationHook().sample_panel(
+            Det3DDataSample(metainfo=dict(img_path='x.jpg')), image=np.zeros((4, 4, 3), np.uint8))

@@ -13,6 +13,7 @@ from projects.SemiBEVSeg.semibevseg.visualization import BEVSegVisualizationHook
 
 
 class _Visualizer:
+
     def __init__(self) -> None:
         self.added, self.shown = [], []
 

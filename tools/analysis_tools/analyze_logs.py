@@ -25,8 +25,11 @@ def main(argv: Sequence[str] = None) -> None:
     parser.add_argument('work_dirs', nargs='+', help='work dirs (or scalars.json files)')
     parser.add_argument('--names', nargs='+', help='legend name per work dir (default: folder names)')
     parser.add_argument('--out', help='PNG to write')
-    parser.add_argument('--keys', nargs='+', help='plot these logged keys (e.g. loss lr teacher/mIoU) instead '
-                        'of the default supervised / unlabeled / mIoU panels')
+    parser.add_argument(
+        '--keys',
+        nargs='+',
+        help='plot these logged keys (e.g. loss lr teacher/mIoU) instead '
+        'of the default supervised / unlabeled / mIoU panels')
     parser.add_argument('--summary', action='store_true', help='print the training time of each run')
     parser.add_argument('--title')
     args = parser.parse_args(argv)

@@ -41,6 +41,7 @@ def random_batch(width: int, height: int, batch_size: int, seed: int = 0) -> Dic
     """A collated batch as the dataloader gives it: uint8 images and samples with ``cam2img``."""
     import torch
     from mmdet3d.structures import Det3DDataSample
+
     from projects.SemiBEVSeg.semibevseg.analysis import scaled_cam_front_intrinsics
 
     generator = torch.Generator().manual_seed(seed)
@@ -48,13 +49,14 @@ def random_batch(width: int, height: int, batch_size: int, seed: int = 0) -> Dic
     images, samples = [], []
     for _ in range(batch_size):
         images.append(torch.randint(0, 256, (3, height, width), dtype=torch.uint8, generator=generator))
-        samples.append(Det3DDataSample(metainfo=dict(cam2img=K.tolist(), img_shape=(height, width),
-                                                     ori_shape=(height, width))))
+        samples.append(
+            Det3DDataSample(metainfo=dict(cam2img=K.tolist(), img_shape=(height, width), ori_shape=(height, width))))
     return dict(inputs=dict(img=images), data_samples=samples)
 
 
 def benchmark(args: argparse.Namespace) -> Dict:
     import torch
+
     from projects.SemiBEVSeg.semibevseg.analysis import build_config_model, config_input_size
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -81,14 +83,23 @@ def benchmark(args: argparse.Namespace) -> Dict:
         torch.cuda.reset_peak_memory_stats()
     times = np.array([step() for _ in range(args.num_iters)])
     result = dict(
-        config=args.config, checkpoint=args.checkpoint or 'random init', model=type(model).__name__,
-        device=(torch.cuda.get_device_name(args.device) if cuda
-                else f'cpu ({platform.processor() or platform.machine()})'),
-        torch=torch.__version__, threads=torch.get_num_threads(), amp=args.amp, batch_size=args.batch_size,
-        input_size=[width, height], num_iters=args.num_iters, warmup=args.warmup,
+        config=args.config,
+        checkpoint=args.checkpoint or 'random init',
+        model=type(model).__name__,
+        device=(torch.cuda.get_device_name(args.device)
+                if cuda else f'cpu ({platform.processor() or platform.machine()})'),
+        torch=torch.__version__,
+        threads=torch.get_num_threads(),
+        amp=args.amp,
+        batch_size=args.batch_size,
+        input_size=[width, height],
+        num_iters=args.num_iters,
+        warmup=args.warmup,
         images_per_s=float(args.batch_size * args.num_iters / times.sum()),
-        batch_latency_ms=dict(mean=float(1e3 * times.mean()), median=float(1e3 * np.median(times)),
-                              p90=float(1e3 * np.percentile(times, 90))))
+        batch_latency_ms=dict(
+            mean=float(1e3 * times.mean()),
+            median=float(1e3 * np.median(times)),
+            p90=float(1e3 * np.percentile(times, 90))))
     if cuda:
         result['peak_cuda_memory_mb'] = torch.cuda.max_memory_allocated() / 2**20
     return result

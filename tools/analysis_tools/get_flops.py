@@ -40,6 +40,7 @@ def complexity(config: str, shape: Optional[Tuple[int, int]] = None, table: bool
     """FLOPs / parameters of the config's (teacher) segmentor for one ``H x W`` image."""
     from mmengine.analysis import FlopAnalyzer, parameter_count
     from mmengine.analysis.print_helper import complexity_stats_table
+
     from projects.SemiBEVSeg.semibevseg.analysis import (build_config_model, config_input_size,
                                                          scaled_cam_front_intrinsics)
 
@@ -62,10 +63,17 @@ def complexity(config: str, shape: Optional[Tuple[int, int]] = None, table: bool
         by_module = analyzer.by_module()
     params = parameter_count(segmentor)
     result = dict(
-        config=config, model=type(segmentor).__name__, input_shape=[height, width],
-        flops=total, gflops=total / 1e9, params=params[''], params_m=params[''] / 1e6,
-        parts={part: dict(gflops=by_module.get(f'segmentor.{part}', 0) / 1e9, params_m=params.get(part, 0) / 1e6)
-               for part in PARTS if hasattr(segmentor, part)},
+        config=config,
+        model=type(segmentor).__name__,
+        input_shape=[height, width],
+        flops=total,
+        gflops=total / 1e9,
+        params=params[''],
+        params_m=params[''] / 1e6,
+        parts={
+            part: dict(gflops=by_module.get(f'segmentor.{part}', 0) / 1e9, params_m=params.get(part, 0) / 1e6)
+            for part in PARTS if hasattr(segmentor, part)
+        },
         uncounted_ops=dict(analyzer.unsupported_ops()),
         note='1 multiply-add = 1 FLOP (fvcore convention); uncounted_ops count zero')
     if table:
@@ -76,8 +84,12 @@ def complexity(config: str, shape: Optional[Tuple[int, int]] = None, table: bool
 def main(argv: Optional[List[str]] = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('config', help='model config')
-    parser.add_argument('--shape', type=int, nargs=2, metavar=('H', 'W'),
-                        help='input image size (default: the config\'s test pipeline size)')
+    parser.add_argument(
+        '--shape',
+        type=int,
+        nargs=2,
+        metavar=('H', 'W'),
+        help='input image size (default: the config\'s test pipeline size)')
     parser.add_argument('--table', action='store_true', help='also print the per-module table')
     parser.add_argument('--out', help='also write the JSON here')
     args = parser.parse_args(argv)

@@ -61,8 +61,9 @@ def read_test_metrics(path: str, class_names: Sequence[str]) -> Dict:
     missing = [key for key in ['mIoU'] + [f'IoU_{name}' for name in class_names] if key not in plain]
     if missing:
         raise ReportInputError(f'metrics file {path!r} lacks {missing}; write it with tools/test.py --out-metrics')
-    return dict(mIoU=_finite_or_none(plain['mIoU']),
-                IoU=OrderedDict((name, _finite_or_none(plain[f'IoU_{name}'])) for name in class_names))
+    return dict(
+        mIoU=_finite_or_none(plain['mIoU']),
+        IoU=OrderedDict((name, _finite_or_none(plain[f'IoU_{name}'])) for name in class_names))
 
 
 def validation_summary(val_records: List[dict]) -> Dict:
@@ -72,8 +73,12 @@ def validation_summary(val_records: List[dict]) -> Dict:
         points = [(r['iter'], r[key]) for r in val_records if key in r and not math.isnan(r[key])]
         if points:
             best = max(points, key=lambda point: point[1])
-            summary[key] = dict(best=best[1], best_iter=best[0], final=points[-1][1], final_iter=points[-1][0],
-                                history=[dict(iter=i, value=v) for i, v in points])
+            summary[key] = dict(
+                best=best[1],
+                best_iter=best[0],
+                final=points[-1][1],
+                final_iter=points[-1][0],
+                history=[dict(iter=i, value=v) for i, v in points])
     return summary
 
 
@@ -107,10 +112,10 @@ def format_table(runs: Dict[str, Dict], class_names: Sequence[str]) -> str:
 # ----------------------------------------------------------------------------------------------- panels
 def load_model(config_path: str, checkpoint_path: str):
     """The config's model with the checkpoint (strict), in eval mode on the CPU."""
+    from mmdet3d.registry import MODELS
     from mmengine.config import Config
     from mmengine.registry import init_default_scope
     from mmengine.runner import load_checkpoint
-    from mmdet3d.registry import MODELS
 
     if not osp.isfile(checkpoint_path):
         raise ReportInputError(f'checkpoint file not found: {checkpoint_path!r}')
@@ -127,6 +132,7 @@ def draw_panels(runs: Dict[str, Dict], out_dir: str, num_panels: int) -> List[st
     import torch
     from mmdet3d.registry import DATASETS
     from mmengine.dataset import pseudo_collate
+
     from projects.SemiBEVSeg.semibevseg.visualization import draw_comparison_panel
 
     models = OrderedDict()
@@ -144,9 +150,13 @@ def draw_panels(runs: Dict[str, Dict], out_dir: str, num_panels: int) -> List[st
                 predictions[name] = model.test_step(sample_batch)[0].pred_bev_seg.label
         sample = sample_batch['data_samples'][0]
         image = sample_batch['inputs']['img'][0].numpy().transpose(1, 2, 0)[..., ::-1]  # BGR -> RGB
-        panel = draw_comparison_panel(np.ascontiguousarray(image), sample.gt_bev_seg.label, sample.gt_bev_seg.valid,
-                                      predictions, title=f'val sample {index}: {sample.metainfo.get("camera", "")} '
-                                      f'{sample.metainfo.get("sample_data_token", "")}')
+        panel = draw_comparison_panel(
+            np.ascontiguousarray(image),
+            sample.gt_bev_seg.label,
+            sample.gt_bev_seg.valid,
+            predictions,
+            title=f'val sample {index}: {sample.metainfo.get("camera", "")} '
+            f'{sample.metainfo.get("sample_data_token", "")}')
         path = osp.join(out_dir, f'compare_{index:04d}.png')
         write_image_atomic(path, panel, rgb=True)
         written.append(path)
@@ -187,9 +197,13 @@ def build_report(run_args: List[List[str]], out_dir: str, num_panels: int, title
         except (FileNotFoundError, ValueError) as error:
             raise ReportInputError(f'--run {name}: {error}') from None
         curves[name] = (train, val)
-        runs[name] = dict(work_dir=work_dir, config=config, checkpoint=checkpoint,
-                          test=read_test_metrics(metrics_path, BEV_CLASSES), validation=validation_summary(val),
-                          iterations=train[-1]['iter'] if train else 0)
+        runs[name] = dict(
+            work_dir=work_dir,
+            config=config,
+            checkpoint=checkpoint,
+            test=read_test_metrics(metrics_path, BEV_CLASSES),
+            validation=validation_summary(val),
+            iterations=train[-1]['iter'] if train else 0)
     table = format_table(runs, BEV_CLASSES)
     names = list(runs)
     report = OrderedDict(classes=list(BEV_CLASSES), baseline=names[0], runs=runs)
@@ -200,11 +214,15 @@ def build_report(run_args: List[List[str]], out_dir: str, num_panels: int, title
     write_text_atomic(osp.join(out_dir, 'iou_table.txt'), table + '\n')
     plot_curves(curves, osp.join(out_dir, 'training_curves.png'), title)
     panels = draw_panels(runs, osp.join(out_dir, 'panels'), num_panels) if num_panels > 0 else []
-    hook_panels = [path for name, run in runs.items()
-                   for path in copy_hook_panels(name, run['work_dir'], osp.join(out_dir, 'panels', 'hook'))]
-    report['files'] = dict(table='iou_table.txt', curves='training_curves.png',
-                           panels=[osp.relpath(p, out_dir) for p in panels],
-                           hook_panels=[osp.relpath(p, out_dir) for p in hook_panels])
+    hook_panels = [
+        path for name, run in runs.items()
+        for path in copy_hook_panels(name, run['work_dir'], osp.join(out_dir, 'panels', 'hook'))
+    ]
+    report['files'] = dict(
+        table='iou_table.txt',
+        curves='training_curves.png',
+        panels=[osp.relpath(p, out_dir) for p in panels],
+        hook_panels=[osp.relpath(p, out_dir) for p in hook_panels])
     write_json_atomic(osp.join(out_dir, 'metrics.json'), report, indent=2)
     print('Per-class IoU (%) on the validation split, final checkpoints' +
           (f' (gain: {names[-1]} - {names[0]})' if len(names) > 1 else ''))
@@ -222,9 +240,13 @@ def build_report(run_args: List[List[str]], out_dir: str, num_panels: int, title
 def main(argv: Sequence[str] = None) -> None:
     parser = argparse.ArgumentParser(description='report folder of trained BEV segmentation runs')
     parser.add_argument('--out-dir', required=True)
-    parser.add_argument('--run', nargs=5, action='append', required=True,
-                        metavar=('NAME', 'WORK_DIR', 'CONFIG', 'CHECKPOINT', 'METRICS'),
-                        help='a trained run; the first is the baseline')
+    parser.add_argument(
+        '--run',
+        nargs=5,
+        action='append',
+        required=True,
+        metavar=('NAME', 'WORK_DIR', 'CONFIG', 'CHECKPOINT', 'METRICS'),
+        help='a trained run; the first is the baseline')
     parser.add_argument('--num-panels', type=int, default=4, help='validation samples to draw (0: none)')
     parser.add_argument('--title', help='title of the curves figure')
     args = parser.parse_args(argv)

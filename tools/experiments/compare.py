@@ -27,9 +27,10 @@ import sys
 import time
 from typing import List, Sequence
 
-from projects.SemiBEVSeg.semibevseg.experiments import (
-    BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS, PROTOCOL_METHODS, RESULT_FILE, ProtocolError, RunOverrides,
-    build_grid, check_world, execute_run, run_config, run_state, config_fingerprint, write_protocol_outputs)
+from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS,
+                                                        PROTOCOL_METHODS, RESULT_FILE, ProtocolError, RunOverrides,
+                                                        build_grid, check_world, config_fingerprint, execute_run,
+                                                        run_config, run_state, write_protocol_outputs)
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
 
 # The protocol's configs (configs/experiments/protocol/) are found relative to the repository.
@@ -40,30 +41,50 @@ DEFAULT_WORK_DIR = 'work_dirs/protocol'
 
 
 def parse_args(argv: Sequence[str] = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    parser.add_argument('--methods', nargs='*', default=list(DEFAULT_METHODS),
-                        help=f'methods of the grid, the baseline {BASELINE_METHOD!r} among them for the paired '
-                        f'differences (default: {" ".join(DEFAULT_METHODS)}; also: '
-                        f'{" ".join(sorted(set(PROTOCOL_METHODS) - set(DEFAULT_METHODS)))})')
-    parser.add_argument('--ratios', nargs='*', type=float, default=list(DEFAULT_RATIOS),
-                        help='label ratios (default: 0.05 0.1); each needs its split_labeled.py files in the world')
+    parser = argparse.ArgumentParser(
+        description=__doc__.split('\n')[0], formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    parser.add_argument(
+        '--methods',
+        nargs='*',
+        default=list(DEFAULT_METHODS),
+        help=f'methods of the grid, the baseline {BASELINE_METHOD!r} among them for the paired '
+        f'differences (default: {" ".join(DEFAULT_METHODS)}; also: '
+        f'{" ".join(sorted(set(PROTOCOL_METHODS) - set(DEFAULT_METHODS)))})')
+    parser.add_argument(
+        '--ratios',
+        nargs='*',
+        type=float,
+        default=list(DEFAULT_RATIOS),
+        help='label ratios (default: 0.05 0.1); each needs its split_labeled.py files in the world')
     parser.add_argument('--seeds', nargs='*', type=int, default=list(DEFAULT_SEEDS), help='seeds (default: 0 1 2)')
-    parser.add_argument('--data-root', default=DEFAULT_DATA_ROOT,
-                        help=f'the converted three-way world (default: {DEFAULT_DATA_ROOT})')
-    parser.add_argument('--work-dir', default=DEFAULT_WORK_DIR,
-                        help=f'one folder per run and the report (default: {DEFAULT_WORK_DIR})')
-    parser.add_argument('--iters', type=int, help='iterations per run instead of the configs\' (smoke runs); '
-                        'lr step and EMA horizon scale with it')
-    parser.add_argument('--val-interval', type=int, help='with --iters: validation and checkpoint interval '
-                        '(default: iters / 8)')
-    parser.add_argument('--val-samples', type=int, help='validate on this many images spread over the validation '
-                        'scenes (default: the configs\' subset)')
-    parser.add_argument('--test-samples', type=int, help='test on this many images spread over the test scenes '
-                        '(default: all of them)')
+    parser.add_argument(
+        '--data-root', default=DEFAULT_DATA_ROOT, help=f'the converted three-way world (default: {DEFAULT_DATA_ROOT})')
+    parser.add_argument(
+        '--work-dir', default=DEFAULT_WORK_DIR, help=f'one folder per run and the report (default: {DEFAULT_WORK_DIR})')
+    parser.add_argument(
+        '--iters',
+        type=int,
+        help='iterations per run instead of the configs\' (smoke runs); '
+        'lr step and EMA horizon scale with it')
+    parser.add_argument(
+        '--val-interval', type=int, help='with --iters: validation and checkpoint interval '
+        '(default: iters / 8)')
+    parser.add_argument(
+        '--val-samples',
+        type=int,
+        help='validate on this many images spread over the validation '
+        'scenes (default: the configs\' subset)')
+    parser.add_argument(
+        '--test-samples',
+        type=int,
+        help='test on this many images spread over the test scenes '
+        '(default: all of them)')
     parser.add_argument('--num-workers', type=int, help='dataloader workers (default: the configs\')')
-    parser.add_argument('--max-runs', type=int, help='stop after training this many runs (spread a grid over '
-                        'sessions); finished runs do not count')
+    parser.add_argument(
+        '--max-runs',
+        type=int,
+        help='stop after training this many runs (spread a grid over '
+        'sessions); finished runs do not count')
     parser.add_argument('--dry-run', action='store_true', help='list the runs and their states, train nothing')
     parser.add_argument('--report-only', action='store_true', help='write the report of the finished runs only')
     return parser.parse_args(argv)
@@ -88,9 +109,13 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
         raise ProtocolError(f'--max-runs must not be negative, got {args.max_runs}')
     runs = build_grid(args.methods, args.ratios, args.seeds, REPO_ROOT)
     counts = check_world(args.data_root, args.ratios)
-    overrides = RunOverrides(data_root=args.data_root, max_iters=args.iters, val_interval=args.val_interval,
-                             num_workers=args.num_workers, val_samples=args.val_samples,
-                             test_samples=args.test_samples)
+    overrides = RunOverrides(
+        data_root=args.data_root,
+        max_iters=args.iters,
+        val_interval=args.val_interval,
+        num_workers=args.num_workers,
+        val_samples=args.val_samples,
+        test_samples=args.test_samples)
     configs = {run.name: run_config(run, REPO_ROOT, osp.join(args.work_dir, run.name), overrides) for run in runs}
     states = {run.name: run_state(configs[run.name], config_fingerprint(configs[run.name])) for run in runs}
     print(f'[protocol] {len(runs)} runs ({len(args.methods)} methods x {len(args.ratios)} ratios x '
@@ -102,10 +127,18 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
         for run in runs:
             print(f'  {run.name:<32} {states[run.name]:<9} {run.method.config_path(run.ratio, "")}')
         return {}
-    protocol = dict(methods=args.methods, ratios=args.ratios, seeds=args.seeds, data_root=args.data_root,
-                    work_dir=args.work_dir, iters=args.iters, val_interval=args.val_interval,
-                    val_samples=args.val_samples, test_samples=args.test_samples, images=counts,
-                    command='python tools/experiments/compare.py ' + ' '.join(shlex.quote(a) for a in argv))
+    protocol = dict(
+        methods=args.methods,
+        ratios=args.ratios,
+        seeds=args.seeds,
+        data_root=args.data_root,
+        work_dir=args.work_dir,
+        iters=args.iters,
+        val_interval=args.val_interval,
+        val_samples=args.val_samples,
+        test_samples=args.test_samples,
+        images=counts,
+        command='python tools/experiments/compare.py ' + ' '.join(shlex.quote(a) for a in argv))
     results, trained, started = [], 0, time.perf_counter()
     for index, run in enumerate(runs, 1):
         finished = states[run.name] == 'finished'
@@ -122,8 +155,8 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
     outputs = write_report(results, args.work_dir, protocol)
     missing = len(runs) - len(results)
     print(f'[protocol] {len(results)} of {len(runs)} runs finished' + (f' ({missing} to go: run the same command '
-          'again)' if missing else '') + f'; report: {outputs["markdown"]}, {outputs["json"]}, '
-          + ', '.join(outputs['plots']))
+                                                                       'again)' if missing else '') +
+          f'; report: {outputs["markdown"]}, {outputs["json"]}, ' + ', '.join(outputs['plots']))
     return outputs
 
 

@@ -85,11 +85,11 @@ def sample_panel(item: dict) -> np.ndarray:
 def main(argv=None) -> List[str]:
     """Write (and/or show) the panels; returns the written paths."""
     args = parse_args(argv)
-    import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
     from mmdet3d.registry import DATASETS
     from mmengine.registry import init_default_scope
     from mmengine.runner import set_random_seed
 
+    import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
     from projects.SemiBEVSeg.semibevseg.engine import load_config
     from projects.SemiBEVSeg.semibevseg.visualization import ensure_writable_dir, write_image_atomic
     try:

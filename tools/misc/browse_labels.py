@@ -44,8 +44,8 @@ def label_panel(item: dict, data_root: str, classes: List[str], palette: List[tu
     if image is None:
         raise ValueError(f'image file {img_path} is not a readable image')
     image = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
-    image = cv2.resize(image, (round(image.shape[1] * PANEL_HEIGHT / image.shape[0]), PANEL_HEIGHT),
-                       interpolation=cv2.INTER_AREA)
+    image = cv2.resize(
+        image, (round(image.shape[1] * PANEL_HEIGHT / image.shape[0]), PANEL_HEIGHT), interpolation=cv2.INTER_AREA)
     labels, valid = decode_bev_label(read_bev_label(osp.join(data_root, item['label_path'])))
     scale = PANEL_HEIGHT / labels.shape[1]
 

@@ -78,7 +78,9 @@ def build_plan(torch_version: str, torch_cuda: Optional[str], cuda_available: bo
     wheels = osp.join(cache_root, 'wheels')
     stem = f'mmcv-{MMCV_VERSION}-torch{torch_version}'
     return dict(
-        flavour=flavour, force_cuda='1' if force_cuda else '0', cuda_ops='1' if force_cuda else '0',
+        flavour=flavour,
+        force_cuda='1' if force_cuda else '0',
+        cuda_ops='1' if force_cuda else '0',
         cache_dir=osp.join(wheels, f'{stem}-{flavour}-{python_tag}-{machine}'),
         legacy_dir=osp.join(wheels, f'{stem}-{python_tag}-{machine}') if flavour == 'cpu' else '')
 
@@ -101,8 +103,8 @@ def verify_installed(cuda_ops: bool) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--cache-root', default=os.environ.get('SEMIBEVSEG_CACHE',
-                                                               osp.expanduser('~/.cache/semibevseg')))
+    parser.add_argument(
+        '--cache-root', default=os.environ.get('SEMIBEVSEG_CACHE', osp.expanduser('~/.cache/semibevseg')))
     parser.add_argument('--verify', choices=['0', '1'], help='check the installed mmcv (1: CUDA ops expected)')
     args = parser.parse_args(argv)
     try:
@@ -110,9 +112,9 @@ def main(argv=None) -> int:
             verify_installed(args.verify == '1')
             return 0
         import torch
-        plan = build_plan(torch.__version__.split('+')[0], torch.version.cuda, torch.cuda.is_available(),
-                          find_nvcc(), f'cp{sys.version_info.major}{sys.version_info.minor}', platform.machine(),
-                          args.cache_root)
+        plan = build_plan(
+            torch.__version__.split('+')[0], torch.version.cuda, torch.cuda.is_available(), find_nvcc(),
+            f'cp{sys.version_info.major}{sys.version_info.minor}', platform.machine(), args.cache_root)
     except PlanError as error:
         print(f'[setup] refused: {error}', file=sys.stderr)
         return 1

@@ -15,8 +15,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description='Print the full config')
     parser.add_argument('config', help='config file path')
     parser.add_argument('--save-path', help='also write the full config here (.py, .json or .yaml)')
-    parser.add_argument('--cfg-options', nargs='+', action=DictAction,
-                        help='override config entries, e.g. model.backbone.depth=18')
+    parser.add_argument(
+        '--cfg-options', nargs='+', action=DictAction, help='override config entries, e.g. model.backbone.depth=18')
     return parser.parse_args(argv)
 
 

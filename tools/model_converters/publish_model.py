@@ -107,9 +107,11 @@ def main(argv=None) -> str:
     parser = argparse.ArgumentParser(description='Strip a checkpoint for release and put its hash in the name')
     parser.add_argument('in_file', help='input checkpoint')
     parser.add_argument('out_file', help='output checkpoint (.pth); the SHA-256 prefix is added to the name')
-    parser.add_argument('--extract', default='auto',
-                        help="network of a two-network checkpoint to keep: auto (teacher / network_1), none, "
-                             'teacher, student, network_1, network_2')
+    parser.add_argument(
+        '--extract',
+        default='auto',
+        help="network of a two-network checkpoint to keep: auto (teacher / network_1), none, "
+        'teacher, student, network_1, network_2')
     args = parser.parse_args(argv)
     try:
         final = publish(args.in_file, args.out_file, args.extract)

@@ -9,10 +9,10 @@ import os
 import shutil
 
 import pytest
+from simulated_full_disk import SimulatedFullDisk
 
 from projects.SemiBEVSeg.semibevseg.datasets.converters import convert_nuscenes
 from projects.SemiBEVSeg.semibevseg.fileio import DiskFullError
-from simulated_full_disk import SimulatedFullDisk
 
 VERSION = 'v1.0-mini'
 COPIED = ('v1.0-mini', 'maps')  # edited by the tests: real copies; everything else is linked
@@ -42,8 +42,11 @@ def outputs(root: str) -> dict:
 
 def clean_outputs(converted: dict) -> dict:
     root = converted['data_root']
-    return {path: data for path, data in outputs(root).items()
-            if path.startswith('bev_labels') or path in ('semibevseg_infos_train.json', 'semibevseg_infos_val.json')}
+    return {
+        path: data
+        for path, data in outputs(root).items()
+        if path.startswith('bev_labels') or path in ('semibevseg_infos_train.json', 'semibevseg_infos_val.json')
+    }
 
 
 def convert(root: str, **kwargs) -> dict:
@@ -61,8 +64,9 @@ def save_table(root: str, name: str, records: list) -> None:
 
 
 def first_camera_record(root: str) -> dict:
-    return next(record for record in load_table(root, 'sample_data')
-                if record['is_key_frame'] and '/CAM_' in record['filename'])
+    return next(
+        record for record in load_table(root, 'sample_data')
+        if record['is_key_frame'] and '/CAM_' in record['filename'])
 
 
 def cut_table_short(root):
@@ -137,8 +141,8 @@ def test_each_damage_fails_naming_file_and_token_and_the_repaired_root_converts_
     assert outputs(root) == clean_outputs(converted_synthetic)
 
 
-def test_skip_damaged_counts_and_names_the_skipped_samples(synthetic_dataroot: str, converted_synthetic: dict,
-                                                           tmp_path, capsys) -> None:
+def test_skip_damaged_counts_and_names_the_skipped_samples(synthetic_dataroot: str, converted_synthetic: dict, tmp_path,
+                                                           capsys) -> None:
     root = damaged_copy(synthetic_dataroot, str(tmp_path / 'root'))
     _, (image_path, image_token) = remove_image(root)
     records = load_table(root, 'sample_data')
@@ -149,8 +153,10 @@ def test_skip_damaged_counts_and_names_the_skipped_samples(synthetic_dataroot: s
     assert summary['skipped'] == 2
     stderr = capsys.readouterr().err
     assert image_path in stderr and other['token'] in stderr
-    listed = [item['sample_data_token'] for split in ('train', 'val')
-              for item in json.load(open(os.path.join(root, f'semibevseg_infos_{split}.json')))['data_list']]
+    listed = [
+        item['sample_data_token'] for split in ('train', 'val')
+        for item in json.load(open(os.path.join(root, f'semibevseg_infos_{split}.json')))['data_list']
+    ]
     clean = clean_outputs(converted_synthetic)
     assert image_token not in listed and other['token'] not in listed
     assert len(listed) == sum(1 for path in clean if path.endswith('.png')) - 2
@@ -161,13 +167,13 @@ def test_skip_damaged_counts_and_names_the_skipped_samples(synthetic_dataroot: s
 
 
 def test_full_disk_names_the_label_and_bytes_and_the_converter_resumes(synthetic_dataroot: str,
-                                                                      converted_synthetic: dict, tmp_path,
-                                                                      monkeypatch) -> None:
+                                                                       converted_synthetic: dict, tmp_path,
+                                                                       monkeypatch) -> None:
     root = damaged_copy(synthetic_dataroot, str(tmp_path / 'root'))
     clean = clean_outputs(converted_synthetic)
     sizes = sorted(len(data) for path, data in clean.items() if path.endswith('.png'))
-    disk = SimulatedFullDisk(root, capacity=len(clean['bev_labels/label_protocol.json']) + 3 * sizes[-1]).install(
-        monkeypatch)
+    disk = SimulatedFullDisk(
+        root, capacity=len(clean['bev_labels/label_protocol.json']) + 3 * sizes[-1]).install(monkeypatch)
     with pytest.raises(DiskFullError) as error:
         convert(root)
     assert '.png: it needs' in str(error.value) and 'bev_labels' in error.value.path and disk.failures == 1

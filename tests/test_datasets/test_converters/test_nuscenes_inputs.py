@@ -11,8 +11,9 @@ def random_boxes(count: int = 50):
     translation = rng.uniform(-500, 500, (count, 3))
     size = rng.uniform(0.3, 12, (count, 3))
     # Mostly yaw, with some pitch/roll and unnormalised quaternions, as annotations can have.
-    rotation = np.stack([Quaternion(axis=rng.normal(size=3) + [0, 0, 5], angle=rng.uniform(-np.pi, np.pi)).q
-                         for _ in range(count)]) * rng.uniform(0.9, 1.1, (count, 1))
+    rotation = np.stack(
+        [Quaternion(axis=rng.normal(size=3) + [0, 0, 5], angle=rng.uniform(-np.pi, np.pi)).q
+         for _ in range(count)]) * rng.uniform(0.9, 1.1, (count, 1))
     return translation, size, rotation
 
 

@@ -12,21 +12,24 @@ ROWS, COLS = np.meshgrid(np.arange(SHAPE[0]) + 0.5, np.arange(SHAPE[1]) + 0.5, i
 
 def fill(rings, channels=None, holes=None, images=None, num_images=1):
     lengths = [len(ring) for ring in rings]
-    return fill_rings_exact(np.concatenate(rings), lengths, channels or [0] * len(rings),
-                            holes or [False] * len(rings), SHAPE, images, num_images)
+    return fill_rings_exact(
+        np.concatenate(rings), lengths, channels or [0] * len(rings), holes or [False] * len(rings), SHAPE, images,
+        num_images)
 
 
 def rectangle(col0, row0, col1, row1):
     return np.array([[col0, row0], [col1, row0], [col1, row1], [col0, row1]], dtype=float)
 
 
-@pytest.mark.parametrize('bounds, cols, rows', [
-    ((2.0, 1.0, 5.0, 3.0), (2, 5), (1, 3)),     # edges on cell boundaries: cells 2..4 x 1..2
-    ((2.6, 1.4, 5.4, 3.6), (3, 5), (1, 4)),     # column centres 2.5 / 5.5 outside, 3.5 / 4.5 inside
-    ((2.4, 1.6, 5.6, 3.4), (2, 6), (2, 3)),
-    ((-10.0, -5.0, 3.0, 2.0), (0, 3), (0, 2)),  # reaching past the grid's near-left corner
-    ((198.2, 194.7, 250.0, 300.0), (198, 200), (195, 196)),
-])
+@pytest.mark.parametrize(
+    'bounds, cols, rows',
+    [
+        ((2.0, 1.0, 5.0, 3.0), (2, 5), (1, 3)),  # edges on cell boundaries: cells 2..4 x 1..2
+        ((2.6, 1.4, 5.4, 3.6), (3, 5), (1, 4)),  # column centres 2.5 / 5.5 outside, 3.5 / 4.5 inside
+        ((2.4, 1.6, 5.6, 3.4), (2, 6), (2, 3)),
+        ((-10.0, -5.0, 3.0, 2.0), (0, 3), (0, 2)),  # reaching past the grid's near-left corner
+        ((198.2, 194.7, 250.0, 300.0), (198, 200), (195, 196)),
+    ])
 def test_rectangle_covers_exactly_the_cells_whose_centre_is_inside(bounds, cols, rows) -> None:
     expected = np.zeros(SHAPE, dtype=np.uint16)
     expected[rows[0]:rows[1], cols[0]:cols[1]] = 1
@@ -79,8 +82,8 @@ def test_random_overlapping_polygons_with_holes_match_shapely_per_channel_and_im
 def test_hole_covered_by_another_polygon_stays_filled() -> None:
     outer, hole, patch = rectangle(10, 10, 50, 50), rectangle(20, 20, 30, 30), rectangle(18, 18, 25, 25)
     packed = fill([outer, hole, patch], holes=[False, True, False])[0]
-    assert packed[22, 22] == 1          # in the hole, under the patch
-    assert packed[28, 28] == 0          # in the hole, outside the patch
+    assert packed[22, 22] == 1  # in the hole, under the patch
+    assert packed[28, 28] == 0  # in the hole, outside the patch
     assert packed[40, 40] == 1
 
 

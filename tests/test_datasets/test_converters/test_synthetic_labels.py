@@ -19,8 +19,8 @@ from conftest import SYNTHETIC_TEST_WORLD, link_dataroot
 from nuscenes.eval.detection.utils import category_to_detection_name
 from shapely.geometry import MultiPoint
 
-from projects.SemiBEVSeg.semibevseg.datasets.converters import (BEVLabelRenderer, CameraLabelInputs,
-                                                                MapLayerGeometry, camera_label_inputs, convert_nuscenes)
+from projects.SemiBEVSeg.semibevseg.datasets.converters import (BEVLabelRenderer, CameraLabelInputs, MapLayerGeometry,
+                                                                camera_label_inputs, convert_nuscenes)
 from projects.SemiBEVSeg.semibevseg.datasets.synthetic import SyntheticWorld, WorldConfig
 from projects.SemiBEVSeg.semibevseg.datasets.synthetic.lidar import MAX_RANGE_M
 from projects.SemiBEVSeg.semibevseg.datasets.synthetic.sensors import CAMERA_CHANNELS, LIDAR_TRANSLATION
@@ -36,9 +36,12 @@ def world() -> SyntheticWorld:
 
 def camera_samples(world: SyntheticWorld, data_root: str) -> Iterator[Tuple[dict, np.ndarray, np.ndarray, int, int]]:
     """Every converted camera keyframe with the world's own pose and K: ``(item, T, K, scene, keyframe)``."""
-    by_file = {world.filename(scene, keyframe, channel): (scene, keyframe, channel)
-               for scene in range(world.config.num_scenes) for keyframe in range(world.config.samples_per_scene)
-               for channel in CAMERA_CHANNELS}
+    by_file = {
+        world.filename(scene, keyframe, channel): (scene, keyframe, channel)
+        for scene in range(world.config.num_scenes)
+        for keyframe in range(world.config.samples_per_scene)
+        for channel in CAMERA_CHANNELS
+    }
     for split in ('train', 'val'):
         with open(osp.join(data_root, f'semibevseg_infos_{split}.json')) as stream:
             for item in json.load(stream)['data_list']:
@@ -61,8 +64,12 @@ def layer_geometries(world: SyntheticWorld, location: str) -> list:
     """The four map layers of a location as prepared shapely geometries (MAP_LAYERS order)."""
     if location not in _LAYER_GEOMETRY:
         layout = world.layouts[location]
-        layers = [layout.drivable_area, shapely.union_all([c.polygon for c in layout.crossings]),
-                  shapely.union_all(layout.walkways), shapely.union_all(layout.carparks)]
+        layers = [
+            layout.drivable_area,
+            shapely.union_all([c.polygon for c in layout.crossings]),
+            shapely.union_all(layout.walkways),
+            shapely.union_all(layout.carparks)
+        ]
         for layer in layers:
             shapely.prepare(layer)
         _LAYER_GEOMETRY[location] = layers
@@ -77,7 +84,7 @@ def direct_labels(world: SyntheticWorld, cam_to_map: np.ndarray, location: str, 
         boxes: ``(category name, map-frame box)`` pairs.
     """
     map_x, map_y = cell_points_in_map(cam_to_map, x, z)
-    masks = np.zeros((len(BEV_CLASSES),) + x.shape, dtype=bool)
+    masks = np.zeros((len(BEV_CLASSES), ) + x.shape, dtype=bool)
     for channel, geometry in enumerate(layer_geometries(world, location)):
         masks[channel] = shapely.contains_xy(geometry, map_x, map_y)
     unmapped = np.zeros(x.shape, dtype=bool)
@@ -114,13 +121,16 @@ def direct_maps(world) -> Dict[Tuple[str, str], Tuple[np.ndarray, np.ndarray]]:
             boxes = keyframe_boxes(world, scene, keyframe)
             cache[key] = direct_labels(world, cam_to_map, world.locations[scene], boxes, x, z)
         return cache[key]
+
     return lookup
 
 
 def corner_points() -> Tuple[np.ndarray, np.ndarray]:
     """PON's sample points: the near-left corner of each cell."""
-    z, x = np.meshgrid(GRID.z_min + np.arange(GRID.num_rows) * GRID.resolution,
-                       GRID.x_min + np.arange(GRID.num_cols) * GRID.resolution, indexing='ij')
+    z, x = np.meshgrid(
+        GRID.z_min + np.arange(GRID.num_rows) * GRID.resolution,
+        GRID.x_min + np.arange(GRID.num_cols) * GRID.resolution,
+        indexing='ij')
     return x, z
 
 
@@ -185,8 +195,8 @@ def test_ground_right_behind_a_tall_box_is_invalid(converted_synthetic: dict, wo
         for box in boxes:
             camera = np.c_[box.corners(), np.ones(8)] @ map_to_cam.T
             ratios = camera[:, 0] / np.where(camera[:, 2] > 0.1, camera[:, 2], np.nan)
-            extents.append((np.nanmin(ratios), np.nanmax(ratios), camera[:, 2].min(), camera[:, 2].max())
-                           if np.isfinite(ratios).all() else None)
+            extents.append((np.nanmin(ratios), np.nanmax(ratios), camera[:, 2].min(),
+                            camera[:, 2].max()) if np.isfinite(ratios).all() else None)
         for index, box in enumerate(boxes):
             if extents[index] is None:
                 continue
@@ -238,7 +248,9 @@ def test_convex_switch_over_fills_non_convex_polygons(converted_pon: str, conver
     assert over_fill['exact'] < 0.001 * area, (over_fill, area)
 
 
-def look_at_pose(target_xy: np.ndarray, direction_xy: np.ndarray, distance: float = 15.0,
+def look_at_pose(target_xy: np.ndarray,
+                 direction_xy: np.ndarray,
+                 distance: float = 15.0,
                  height: float = 1.5) -> np.ndarray:
     """4 x 4 camera -> map pose of a level camera ``distance`` m before ``target_xy``, looking along
     ``direction_xy``."""

@@ -14,8 +14,14 @@ from projects.SemiBEVSeg.semibevseg.datasets.synthetic import SPLIT_FILENAME
 from projects.SemiBEVSeg.semibevseg.structures import BOX_CLASSES
 
 CAMERAS = ('CAM_FRONT', 'CAM_FRONT_RIGHT', 'CAM_FRONT_LEFT', 'CAM_BACK', 'CAM_BACK_LEFT', 'CAM_BACK_RIGHT')
-NOMINAL_YAW_DEG = {'CAM_FRONT': 0, 'CAM_FRONT_RIGHT': -55, 'CAM_FRONT_LEFT': 55, 'CAM_BACK': 180,
-                   'CAM_BACK_LEFT': 110, 'CAM_BACK_RIGHT': -110}
+NOMINAL_YAW_DEG = {
+    'CAM_FRONT': 0,
+    'CAM_FRONT_RIGHT': -55,
+    'CAM_FRONT_LEFT': 55,
+    'CAM_BACK': 180,
+    'CAM_BACK_LEFT': 110,
+    'CAM_BACK_RIGHT': -110
+}
 
 
 @pytest.fixture(scope='module')
@@ -43,7 +49,7 @@ def test_every_table_is_loaded_and_linked(nusc: NuScenes) -> None:
         timestamps = [nusc.get('sample', s)['timestamp'] for s in samples]
         assert timestamps == sorted(timestamps) and len(set(timestamps)) == 3
     for sample in nusc.sample:
-        assert sorted(sample['data']) == sorted(CAMERAS + ('LIDAR_TOP',))
+        assert sorted(sample['data']) == sorted(CAMERAS + ('LIDAR_TOP', ))
         if sample['prev']:
             assert nusc.get('sample', sample['prev'])['next'] == sample['token']
     for instance in nusc.instance:
@@ -92,8 +98,10 @@ def test_every_detection_class_and_unmapped_categories(nusc: NuScenes) -> None:
 def test_objects_move_along_the_road_and_the_ego_drives(nusc: NuScenes) -> None:
     moving = 0
     for instance in nusc.instance:
-        annotations = [nusc.get('sample_annotation', a)
-                       for a in _chain(nusc, 'sample_annotation', instance['first_annotation_token'])]
+        annotations = [
+            nusc.get('sample_annotation', a)
+            for a in _chain(nusc, 'sample_annotation', instance['first_annotation_token'])
+        ]
         if len(annotations) < 2:
             continue
         step = np.subtract(annotations[1]['translation'], annotations[0]['translation'])[:2]
@@ -107,8 +115,10 @@ def test_objects_move_along_the_road_and_the_ego_drives(nusc: NuScenes) -> None:
     for scene in nusc.scene:
         first = nusc.get('sample', scene['first_sample_token'])
         last = nusc.get('sample', scene['last_sample_token'])
-        poses = [nusc.get('ego_pose', nusc.get('sample_data', s['data']['LIDAR_TOP'])['ego_pose_token'])
-                 for s in (first, last)]
+        poses = [
+            nusc.get('ego_pose',
+                     nusc.get('sample_data', s['data']['LIDAR_TOP'])['ego_pose_token']) for s in (first, last)
+        ]
         assert np.linalg.norm(np.subtract(poses[1]['translation'], poses[0]['translation'])) > 4.0
 
 
@@ -124,7 +134,7 @@ def test_camera_calibrations_are_nuscenes_like(nusc: NuScenes) -> None:
         assert abs(K[0, 2] - 800) < 30 and abs(K[1, 2] - 450) < 60
         assert 1.4 < record['translation'][2] < 1.7
         rotation = Quaternion(record['rotation']).rotation_matrix
-        optical_axis = rotation[:, 2]   # camera z in the ego frame
+        optical_axis = rotation[:, 2]  # camera z in the ego frame
         yaw = np.degrees(np.arctan2(optical_axis[1], optical_axis[0]))
         difference = (yaw - NOMINAL_YAW_DEG[channel] + 180) % 360 - 180
         assert abs(difference) < 1.0 and abs(optical_axis[2]) < 0.03
@@ -142,8 +152,10 @@ def test_map_expansion_loads_with_holes_and_non_convex_polygons(nusc: NuScenes, 
     for location in locations:
         nusc_map = NuScenesMap(dataroot=synthetic_dataroot, map_name=location)
         assert nusc_map.version >= '1.3'
-        layers = {layer: _polygons(nusc_map, layer)
-                  for layer in ('drivable_area', 'ped_crossing', 'walkway', 'carpark_area')}
+        layers = {
+            layer: _polygons(nusc_map, layer)
+            for layer in ('drivable_area', 'ped_crossing', 'walkway', 'carpark_area')
+        }
         for layer, polygons in layers.items():
             assert polygons and all(p.is_valid and p.area > 1.0 for p in polygons), layer
         for layer in ('drivable_area', 'walkway', 'carpark_area'):

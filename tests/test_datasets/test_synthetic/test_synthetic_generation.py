@@ -5,8 +5,8 @@ from pathlib import Path
 from typing import Dict
 
 import pytest
-
 from killed_writer import kill_during_write
+
 from projects.SemiBEVSeg.semibevseg.datasets.synthetic import generate_synthetic_world, writer
 
 
@@ -53,8 +53,7 @@ def test_same_arguments_give_byte_identical_worlds_with_any_worker_count(tmp_pat
     (dict(workers=0), 'workers'),
     (dict(version='../v1.0-mini'), 'version'),
 ])
-def test_bad_arguments_are_refused_before_anything_is_written(tmp_path: Path, arguments: dict,
-                                                              message: str) -> None:
+def test_bad_arguments_are_refused_before_anything_is_written(tmp_path: Path, arguments: dict, message: str) -> None:
     defaults = dict(num_scenes=1, samples_per_scene=2, seed=0)
     with pytest.raises(ValueError, match=message):
         generate_synthetic_world(str(tmp_path / 'world'), **{**defaults, **arguments})

@@ -56,8 +56,8 @@ def _first_hit(origin: np.ndarray, directions: np.ndarray, boxes: List[Box]) -> 
     return best, best_t
 
 
-def _nearest_palette_entry(pixel: np.ndarray, palette: Dict[str, Tuple[int, int, int]],
-                           scale_range: Tuple[float, float] = (0.15, 1.1)) -> str:
+def _nearest_palette_entry(
+    pixel: np.ndarray, palette: Dict[str, Tuple[int, int, int]], scale_range: Tuple[float, float] = (0.15, 1.1)) -> str:
     """Palette entry that best explains a pixel: least residual after the best brightness scale in range."""
     best_name, best_residual = '', np.inf
     for name, colour in palette.items():
@@ -79,9 +79,20 @@ def _camera_records(nusc: NuScenes) -> List[dict]:
 
 
 def test_visible_box_centres_project_onto_their_class_colour(nusc: NuScenes) -> None:
-    palette = {**{f'box:{name}': colour for name, colour in DETECTION_CLASS_COLOURS.items()},
-               **{f'box:{name}': colour for name, colour in UNMAPPED_CATEGORY_COLOURS.items()},
-               **{f'ground:{name}': colour for name, colour in GROUND_COLOURS.items()}}
+    palette = {
+        **{
+            f'box:{name}': colour
+            for name, colour in DETECTION_CLASS_COLOURS.items()
+        },
+        **{
+            f'box:{name}': colour
+            for name, colour in UNMAPPED_CATEGORY_COLOURS.items()
+        },
+        **{
+            f'ground:{name}': colour
+            for name, colour in GROUND_COLOURS.items()
+        }
+    }
     checked, checked_classes, wrong = 0, set(), []
     for record in _camera_records(nusc):
         camera_to_global = _sensor_to_global(nusc, record)
@@ -158,7 +169,7 @@ def test_ground_pixels_show_the_map_layer_under_them(nusc: NuScenes, synthetic_d
     wrong = []
     for record in _camera_records(nusc):
         sample = nusc.get('sample', record['sample_token'])
-        if sample['prev']:   # first keyframe of each scene: 12 images
+        if sample['prev']:  # first keyframe of each scene: 12 images
             continue
         location = nusc.get('log', nusc.get('scene', sample['scene_token'])['log_token'])['location']
         if location not in maps:
@@ -182,9 +193,9 @@ def test_ground_pixels_show_the_map_layer_under_them(nusc: NuScenes, synthetic_d
             if not allowed:
                 continue
             pixel = np.median(image[row - 1:row + 2, col - 1:col + 2].reshape(-1, 3), axis=0)
-            found = _nearest_palette_entry(pixel, palette, scale_range=(0.85, 1.15))   # ground is unshaded
+            found = _nearest_palette_entry(pixel, palette, scale_range=(0.85, 1.15))  # ground is unshaded
             if 'ground:road' in allowed and _distance_to_segment(pixel, road, paint) < 15.0:
-                found = 'ground:road'   # thin white paint (not in the map) blurred into the asphalt
+                found = 'ground:road'  # thin white paint (not in the map) blurred into the asphalt
             counts[layer] = counts.get(layer, 0) + 1
             if found not in allowed:
                 wrong.append((record['channel'], int(row), int(col), sorted(allowed), found, pixel.tolist()))
@@ -206,7 +217,7 @@ def test_lidar_points_lie_on_the_ground_or_on_boxes(nusc: NuScenes) -> None:
         for annotation_token in sample['anns']:
             annotation = nusc.get('sample_annotation', annotation_token)
             box = nusc.get_box(annotation_token)
-            box.wlh = box.wlh + 0.01   # surface points, up to float32 rounding
+            box.wlh = box.wlh + 0.01  # surface points, up to float32 rounding
             inside = points_in_box(box, points) & ~on_ground
             on_box |= inside
             # Box returns within 2 mm of the ground count as ground here.

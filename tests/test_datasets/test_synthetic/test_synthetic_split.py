@@ -44,8 +44,7 @@ def test_bad_counts_are_refused_before_anything_is_written(tmp_path: Path) -> No
 
 def test_world_ships_its_test_split_and_the_converter_writes_test_infos(tmp_path: Path) -> None:
     root = str(tmp_path / 'world')
-    summary = generate_synthetic_world(root, num_scenes=3, samples_per_scene=2, seed=0, val_scenes=1,
-                                       test_scenes=1)
+    summary = generate_synthetic_world(root, num_scenes=3, samples_per_scene=2, seed=0, val_scenes=1, test_scenes=1)
     assert summary['split'] == dict(train=1, val=1, test=1)
     with open(osp.join(root, SPLIT_FILENAME)) as stream:
         shipped = json.load(stream)
@@ -79,7 +78,7 @@ def test_world_without_test_scenes_writes_no_test_infos(tmp_path: Path) -> None:
     (dict(train=['a'], val=['b'], test='c'), "'test' must be a list"),
 ])
 def test_scene_split_file_with_overlapping_or_malformed_splits_is_refused(tmp_path: Path, split: dict,
-                                                                         message: str) -> None:
+                                                                          message: str) -> None:
     with open(tmp_path / SPLIT_FILENAME, 'w') as stream:
         json.dump(split, stream)
     with pytest.raises(ValueError, match=message):

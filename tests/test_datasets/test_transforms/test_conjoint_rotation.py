@@ -6,10 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from projects.SemiBEVSeg.semibevseg.datasets.transforms.conjoint_rotation import (ConjointRotation,
-                                                                                  rescale_homography,
-                                                                                  rotate_bev_label,
-                                                                                  warp_image_by_yaw)
+from projects.SemiBEVSeg.semibevseg.datasets.transforms.conjoint_rotation import (ConjointRotation, rescale_homography,
+                                                                                  rotate_bev_label, warp_image_by_yaw)
 from projects.SemiBEVSeg.semibevseg.structures import BEVGrid, project_to_image, yaw_homography, yaw_rotation
 
 # nuScenes CAM_FRONT resized to 800 x 600.
@@ -73,8 +71,7 @@ def test_ground_point_pixel_moves_by_the_yaw_homography(seed: int) -> None:
     mapped = homography @ np.r_[pixel, 1.0]
     rotated_pixel = mapped[:2] / mapped[2]
     # The same pixel is where the yawed camera sees the ground point: image warp == camera rotation.
-    np.testing.assert_allclose(rotated_pixel,
-                               project_to_image(K, (yaw_rotation(alpha) @ ground_point)[None])[0])
+    np.testing.assert_allclose(rotated_pixel, project_to_image(K, (yaw_rotation(alpha) @ ground_point)[None])[0])
     assert 10 < rotated_pixel[0] < WIDTH - 10
     # The rotated image at H1 p shows what the original showed at p.
     np.testing.assert_allclose(sample_bilinear(results['img'], rotated_pixel)[:2], pixel, atol=WARP_TOLERANCE)
@@ -100,8 +97,14 @@ def test_ground_point_cell_moves_by_the_yaw_rotation(seed: int) -> None:
     labels = np.repeat(disc_label(ground_xz, 3.0), 14, axis=0)
     labels[1:] = False
     valid = np.ones(GRID.shape, dtype=bool)
-    results = rotated_once(dict(img=np.zeros((HEIGHT, WIDTH, 3), np.uint8), cam2img=K.copy(),
-                                gt_bev_seg=labels, gt_bev_valid=valid, is_labeled=True), seed=seed)
+    results = rotated_once(
+        dict(
+            img=np.zeros((HEIGHT, WIDTH, 3), np.uint8),
+            cam2img=K.copy(),
+            gt_bev_seg=labels,
+            gt_bev_valid=valid,
+            is_labeled=True),
+        seed=seed)
     alpha = results['conjoint_rotation_angle']
     rotated_xz = yaw_rotation(alpha)[np.ix_([0, 2], [0, 2])] @ ground_xz
     rotated = results['gt_bev_seg']
@@ -166,8 +169,7 @@ def test_angles_are_uniform_within_alpha_max_with_probability_p() -> None:
     transform = ConjointRotation(alpha_max=20.0, prob=0.5)
     img = np.zeros((8, 8, 3), np.uint8)
     small_K = np.array([[10.0, 0, 4], [0, 10, 4], [0, 0, 1]])
-    angles = np.array([transform(dict(img=img, cam2img=small_K))['conjoint_rotation_angle']
-                       for _ in range(400)])
+    angles = np.array([transform(dict(img=img, cam2img=small_K))['conjoint_rotation_angle'] for _ in range(400)])
     rotated = angles[angles != 0]
     assert 150 < rotated.size < 250
     assert np.abs(rotated).max() <= math.radians(20) and (rotated > 0).sum() > 50 and (rotated < 0).sum() > 50
@@ -201,8 +203,8 @@ def test_bad_arguments_and_inputs_are_named() -> None:
     with pytest.raises(KeyError, match='gt_bev_seg'):
         rotated_once(dict(img=img, cam2img=K, is_labeled=True, img_path='a.jpg'))
     with pytest.raises(ValueError, match='gt_bev_valid'):
-        rotated_once(dict(img=img, cam2img=K, gt_bev_seg=np.zeros((14, 98, 100), bool),
-                          gt_bev_valid=np.ones((98, 100), bool)))
+        rotated_once(
+            dict(img=img, cam2img=K, gt_bev_seg=np.zeros((14, 98, 100), bool), gt_bev_valid=np.ones((98, 100), bool)))
     with pytest.raises(ValueError, match='cam2img of b.jpg'):
         rotated_once(dict(img=img, cam2img=np.diag([0.0, 1.0, 1.0]), img_path='b.jpg'))
 
@@ -211,12 +213,12 @@ def test_bad_arguments_and_inputs_are_named() -> None:
 @pytest.fixture(scope='module')
 def synthetic_world():
     from conftest import SYNTHETIC_TEST_WORLD
+
     from projects.SemiBEVSeg.semibevseg.datasets.synthetic import SyntheticWorld, WorldConfig
     return SyntheticWorld(WorldConfig(**SYNTHETIC_TEST_WORLD))
 
 
-def test_conjoint_rotation_matches_the_world_seen_by_a_yawed_camera(converted_synthetic: dict,
-                                                                   synthetic_world) -> None:
+def test_conjoint_rotation_matches_the_world_seen_by_a_yawed_camera(converted_synthetic: dict, synthetic_world) -> None:
     """Rotate every converted camera keyframe (image and label) and re-render the same world with the
     camera yawed by the drawn angle: the synthetic renderer for the image, the converter's per-camera
     label renderer (explicit pose) for the label."""
@@ -225,7 +227,7 @@ def test_conjoint_rotation_matches_the_world_seen_by_a_yawed_camera(converted_sy
     from nuscenes import NuScenes
 
     from projects.SemiBEVSeg.semibevseg.datasets.converters import (BEVLabelRenderer, MapLayerGeometry,
-                                                                     camera_label_inputs)
+                                                                    camera_label_inputs)
     from projects.SemiBEVSeg.semibevseg.datasets.synthetic.renderer import CameraRays, render_camera
     from projects.SemiBEVSeg.semibevseg.datasets.synthetic.sensors import CAMERA_CHANNELS
     from projects.SemiBEVSeg.semibevseg.structures import decode_bev_label
@@ -233,9 +235,12 @@ def test_conjoint_rotation_matches_the_world_seen_by_a_yawed_camera(converted_sy
     root = converted_synthetic['data_root']
     nusc = NuScenes('v1.0-mini', root, verbose=False)
     world = synthetic_world
-    keyframes = {world.filename(scene, keyframe, channel): (scene, keyframe, channel)
-                 for scene in range(world.config.num_scenes) for keyframe in range(world.config.samples_per_scene)
-                 for channel in CAMERA_CHANNELS}
+    keyframes = {
+        world.filename(scene, keyframe, channel): (scene, keyframe, channel)
+        for scene in range(world.config.num_scenes)
+        for keyframe in range(world.config.samples_per_scene)
+        for channel in CAMERA_CHANNELS
+    }
     renderers = {}
     counts = {'rotated': np.zeros((2, 14)), 'wrong_sign': np.zeros((2, 14))}
     image_errors = []
@@ -253,8 +258,14 @@ def test_conjoint_rotation_matches_the_world_seen_by_a_yawed_camera(converted_sy
         ground = world.grounds[world.locations[scene]]
         rays = CameraRays(K, item['img_width'], item['img_height'], 0.5)
         labels, valid = decode_bev_label(cv2.imread(osp.join(root, item['label_path']), cv2.IMREAD_UNCHANGED))
-        results = rotated_once(dict(img=render_camera(rays, cam_to_map, ground, boxes, colours), cam2img=K,
-                                    gt_bev_seg=labels, gt_bev_valid=valid, is_labeled=True), seed=index)
+        results = rotated_once(
+            dict(
+                img=render_camera(rays, cam_to_map, ground, boxes, colours),
+                cam2img=K,
+                gt_bev_seg=labels,
+                gt_bev_valid=valid,
+                is_labeled=True),
+            seed=index)
         alpha = results['conjoint_rotation_angle']
         yaw = np.eye(4)
         yaw[:3, :3] = yaw_rotation(alpha)
@@ -273,11 +284,11 @@ def test_conjoint_rotation_matches_the_world_seen_by_a_yawed_camera(converted_sy
             renderers[inputs.location] = BEVLabelRenderer(
                 {inputs.location: MapLayerGeometry.from_dataroot(root, inputs.location)}, GRID)
         yawed_labels, yawed_valid = decode_bev_label(renderers[inputs.location].render(inputs, cam_to_map=yawed_pose))
-        for name, (rotated, rotated_valid) in (
-                ('rotated', (results['gt_bev_seg'], results['gt_bev_valid'])),
-                ('wrong_sign', rotate_bev_label(labels, valid, -alpha, GRID))):
+        for name, (rotated, rotated_valid) in (('rotated', (results['gt_bev_seg'], results['gt_bev_valid'])),
+                                               ('wrong_sign', rotate_bev_label(labels, valid, -alpha, GRID))):
             both = (rotated_valid & yawed_valid)[None]
-            counts[name] += [((rotated & yawed_labels) & both).sum((1, 2)), ((rotated | yawed_labels) & both).sum((1, 2))]
+            counts[name] += [((rotated & yawed_labels) & both).sum((1, 2)), ((rotated | yawed_labels) & both).sum(
+                (1, 2))]
     errors = np.concatenate(image_errors)
     # Bilinear warping against a fresh render: about one grey level on average.
     assert errors.mean() < 2.0 and (errors < 10).mean() > 0.97
@@ -292,8 +303,9 @@ def test_conjoint_rotation_matches_the_world_seen_by_a_yawed_camera(converted_sy
 
 
 # ---------------------------------------------------------------------------------- the configs' pipeline
-CPU_SEMI_CONFIG = osp.join(osp.dirname(__file__), '..', '..', '..', 'configs', 'semibevseg',
-                           'semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py')
+CPU_SEMI_CONFIG = osp.join(
+    osp.dirname(__file__), '..', '..', '..', 'configs', 'semibevseg',
+    'semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py')
 
 
 def labeled_dataset_of_the_cpu_config(converted: dict, rotation_after_resize: bool = False, prob: float = 1.0):
@@ -304,10 +316,13 @@ def labeled_dataset_of_the_cpu_config(converted: dict, rotation_after_resize: bo
     from projects.SemiBEVSeg.semibevseg.engine import load_config
     cfg = load_config(CPU_SEMI_CONFIG)
     init_default_scope('mmdet3d')
-    dataset_cfg = dict(cfg.train_dataloader.dataset.datasets[0], data_root=converted['data_root'] + '/',
-                       ann_file=converted['labeled_info'])
-    pipeline = [dict(step, prob=prob) if step['type'] == 'ConjointRotation' else step
-                for step in dataset_cfg['pipeline']]
+    dataset_cfg = dict(
+        cfg.train_dataloader.dataset.datasets[0],
+        data_root=converted['data_root'] + '/',
+        ann_file=converted['labeled_info'])
+    pipeline = [
+        dict(step, prob=prob) if step['type'] == 'ConjointRotation' else step for step in dataset_cfg['pipeline']
+    ]
     if rotation_after_resize:
         pipeline = [step for step in pipeline if step['type'] != 'ConjointRotation']
         pipeline.insert(-1, dict(cfg.conjoint_rotation, prob=prob))
@@ -331,11 +346,11 @@ def test_the_configs_rotate_the_full_resolution_image_and_record_its_homography(
     # where the yawed camera sees the point.
     ground_point = np.array([1.0, CAMERA_HEIGHT, 14.0])
     rotated_point = yaw_rotation(alpha) @ ground_point
-    for K_of_image, mapping in ((full_K, homography),
-                                (network_K, rescale_homography(homography, full_shape, network_shape))):
+    for K_of_image, mapping in ((full_K, homography), (network_K,
+                                                       rescale_homography(homography, full_shape, network_shape))):
         mapped = mapping @ np.r_[project_to_image(K_of_image, ground_point[None])[0], 1.0]
-        np.testing.assert_allclose(mapped[:2] / mapped[2], project_to_image(K_of_image, rotated_point[None])[0],
-                                   atol=1e-6)
+        np.testing.assert_allclose(
+            mapped[:2] / mapped[2], project_to_image(K_of_image, rotated_point[None])[0], atol=1e-6)
     # The K of the network input is the resized one (Resize3D after the rotation scales it; the rotation
     # keeps it): a homography read in the wrong image's pixels is off by the resize factor.
     np.testing.assert_allclose(network_K[:2], full_K[:2] * np.array([[400 / 1600], [300 / 900]]))
@@ -358,13 +373,17 @@ def test_rotating_before_the_resize_matches_rotating_after_it(converted_syntheti
         assert meta['conjoint_rotation_angle'] == meta_after['conjoint_rotation_angle'] != 0.0
         # The label rotation does not depend on the image: identical.
         for key in ('label', 'valid'):
-            assert torch.equal(getattr(rotated_first['data_samples'].gt_bev_seg, key),
-                               getattr(resized_first['data_samples'].gt_bev_seg, key))
+            assert torch.equal(
+                getattr(rotated_first['data_samples'].gt_bev_seg, key),
+                getattr(resized_first['data_samples'].gt_bev_seg, key))
         assert meta['cam2img'] == meta_after['cam2img']
         # Rotating after the resize is the warp by the recorded homography in the resized image's pixels.
         np.testing.assert_allclose(
-            rescale_homography(np.asarray(meta['conjoint_rotation_homography']), meta['conjoint_rotation_img_shape'],
-                               meta['img_shape'][:2]), meta_after['conjoint_rotation_homography'], rtol=1e-9)
+            rescale_homography(
+                np.asarray(meta['conjoint_rotation_homography']), meta['conjoint_rotation_img_shape'],
+                meta['img_shape'][:2]),
+            meta_after['conjoint_rotation_homography'],
+            rtol=1e-9)
         first = rotated_first['inputs']['img'].numpy().astype(np.float32)
         order_errors.append(np.abs(first - resized_first['inputs']['img'].numpy()).mean(0).ravel())
         rotation_effects.append(np.abs(first - unrotated['inputs']['img'].numpy()).mean(0).ravel())

@@ -26,7 +26,7 @@ def test_loads_bgr_image_and_copies_k(tmp_path) -> None:
 
 def test_truncated_jpeg_is_refused_by_name(tmp_path) -> None:
     data = write_jpeg(tmp_path / 'cut.jpg')
-    (tmp_path / 'cut.jpg').write_bytes(data[: len(data) // 2])
+    (tmp_path / 'cut.jpg').write_bytes(data[:len(data) // 2])
     # OpenCV alone would decode this silently (grey rows), which is why the loader checks the file.
     assert cv2.imread(str(tmp_path / 'cut.jpg')) is not None
     with pytest.raises(ValueError, match=r'cut\.jpg is truncated'):

@@ -10,7 +10,7 @@ from projects.SemiBEVSeg.semibevseg.structures import BEVGrid, decode_bev_label,
 
 def random_label() -> np.ndarray:
     rng = np.random.default_rng(1)
-    return encode_bev_label(rng.random((14,) + BEVGrid().shape) < 0.3, rng.random(BEVGrid().shape) < 0.2)
+    return encode_bev_label(rng.random((14, ) + BEVGrid().shape) < 0.3, rng.random(BEVGrid().shape) < 0.2)
 
 
 def test_decodes_classes_and_validity(tmp_path) -> None:

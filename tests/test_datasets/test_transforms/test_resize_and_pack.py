@@ -27,8 +27,13 @@ def test_resize_to_800x600_scales_k_rows_by_their_own_axis() -> None:
 
 def test_pack_labeled_sample() -> None:
     results = nuscenes_sized_results()
-    results.update(is_labeled=True, sample_data_token='tok', scene_name='scene-0001', keyframe_index=3,
-                   gt_bev_seg=np.zeros((14, 196, 200), bool), gt_bev_valid=np.ones((196, 200), bool))
+    results.update(
+        is_labeled=True,
+        sample_data_token='tok',
+        scene_name='scene-0001',
+        keyframe_index=3,
+        gt_bev_seg=np.zeros((14, 196, 200), bool),
+        gt_bev_valid=np.ones((196, 200), bool))
     results['gt_bev_seg'][4, 10, 20] = True
     packed = PackBEVSegInputs()(results)
     img = packed['inputs']['img']

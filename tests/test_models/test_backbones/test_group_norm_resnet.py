@@ -10,8 +10,10 @@ from projects.SemiBEVSeg.semibevseg.models.backbones import GroupNormResNet
 def test_stem_is_batchnorm_and_every_block_norm_is_groupnorm_16() -> None:
     backbone = GroupNormResNet(depth=50, out_indices=(1, 2, 3))
     assert isinstance(backbone.norm1, nn.BatchNorm2d)
-    block_norms = [m for name, m in backbone.named_modules() if name.startswith('layer') and
-                   isinstance(m, (nn.GroupNorm, nn.modules.batchnorm._BatchNorm))]
+    block_norms = [
+        m for name, m in backbone.named_modules()
+        if name.startswith('layer') and isinstance(m, (nn.GroupNorm, nn.modules.batchnorm._BatchNorm))
+    ]
     assert len(block_norms) == 3 * 16 + 4  # three per bottleneck plus one per downsample
     assert all(isinstance(m, nn.GroupNorm) and m.num_groups == 16 for m in block_norms)
     outs = backbone(torch.randn(1, 3, 64, 96))
@@ -56,5 +58,4 @@ def test_frozen_bn_variant_is_plain_mmdet_config() -> None:
     backbone = ResNet(depth=18, norm_cfg=dict(type='BN', requires_grad=False), norm_eval=True)
     backbone.train()
     assert all(not m.training for m in backbone.modules() if isinstance(m, nn.BatchNorm2d))
-    assert all(not p.requires_grad for m in backbone.modules() if isinstance(m, nn.BatchNorm2d)
-               for p in m.parameters())
+    assert all(not p.requires_grad for m in backbone.modules() if isinstance(m, nn.BatchNorm2d) for p in m.parameters())

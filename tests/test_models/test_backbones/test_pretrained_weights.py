@@ -32,6 +32,7 @@ class _Server:
         requests: List[str] = []
 
         class Handler(http.server.SimpleHTTPRequestHandler):
+
             def __init__(self, *args, **kwargs) -> None:
                 super().__init__(*args, directory=str(root), **kwargs)
 
@@ -172,15 +173,23 @@ def test_missing_local_file_still_names_the_path() -> None:
         GroupNormResNet(depth=18, bn_checkpoint='checkpoints/not_here.pth').init_weights()
 
 
-def test_paper_r50_config_initialises_its_groupnorm_backbone_from_a_local_url(
-        served: _Server, torch_home: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_paper_r50_config_initialises_its_groupnorm_backbone_from_a_local_url(served: _Server, torch_home: Path,
+                                                                              tmp_path: Path,
+                                                                              monkeypatch: pytest.MonkeyPatch) -> None:
     cfg = load_config(str(PAPER_CONFIG))
     assert cfg.model.segmentor.backbone.bn_checkpoint == 'torchvision://resnet50'
     # A few tensors of torchvision's ResNet-50 (BatchNorm) layout: enough to see each kind of copy.
-    shapes = {'conv1.weight': (64, 3, 7, 7), 'bn1.weight': (64, ), 'bn1.running_mean': (64, ),
-              'layer1.0.bn1.weight': (64, ), 'layer1.0.bn1.bias': (64, ), 'layer4.2.bn3.weight': (2048, ),
-              'layer3.0.downsample.1.bias': (1024, ), 'layer2.1.conv2.weight': (128, 128, 3, 3),
-              'fc.weight': (1000, 2048)}
+    shapes = {
+        'conv1.weight': (64, 3, 7, 7),
+        'bn1.weight': (64, ),
+        'bn1.running_mean': (64, ),
+        'layer1.0.bn1.weight': (64, ),
+        'layer1.0.bn1.bias': (64, ),
+        'layer4.2.bn3.weight': (2048, ),
+        'layer3.0.downsample.1.bias': (1024, ),
+        'layer2.1.conv2.weight': (128, 128, 3, 3),
+        'fc.weight': (1000, 2048)
+    }
     generator = torch.Generator().manual_seed(0)
     state = {key: torch.rand(shape, generator=generator) + 0.5 for key, shape in shapes.items()}
     name = _publish(state, tmp_path / 'www', 'resnet50')

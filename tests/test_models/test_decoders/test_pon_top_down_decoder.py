@@ -17,8 +17,7 @@ def test_pon_decoder_maps_the_feature_grid_to_the_label_grid() -> None:
 
 
 def test_smaller_decoder_keeps_the_architecture() -> None:
-    decoder = PONTopDownDecoder(in_channels=32, channels=32, num_blocks=(2, 2),
-                                norm_cfg=dict(type='GN', num_groups=8))
+    decoder = PONTopDownDecoder(in_channels=32, channels=32, num_blocks=(2, 2), norm_cfg=dict(type='GN', num_groups=8))
     out = decoder(torch.randn(2, 32, 10, 12))
     assert out.shape == (2, 64, 20, 24)
     out.mean().backward()

@@ -5,7 +5,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from projects.SemiBEVSeg.semibevseg.models.losses import ClassWeightedBCELoss, BEVDiceLoss
+from projects.SemiBEVSeg.semibevseg.models.losses import BEVDiceLoss, ClassWeightedBCELoss
 
 
 def batch(seed: int = 0):

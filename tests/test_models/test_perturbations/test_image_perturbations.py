@@ -2,8 +2,7 @@
 import pytest
 import torch
 
-from projects.SemiBEVSeg.semibevseg.models.perturbations import (ColourJitterPerturbation,
-                                                                  HorizontalFlipPerturbation)
+from projects.SemiBEVSeg.semibevseg.models.perturbations import ColourJitterPerturbation, HorizontalFlipPerturbation
 from projects.SemiBEVSeg.semibevseg.structures import flip_bev
 
 MEAN = torch.tensor([123.675, 116.28, 103.53]).view(1, 3, 1, 1)
@@ -57,8 +56,8 @@ def test_grey_stays_grey_and_colours_change() -> None:
 def test_brightness_factor_is_per_image_and_bounded() -> None:
     torch.manual_seed(1)
     pixels = torch.rand(64, 3, 4, 4) * 100 + 50
-    out, _ = ColourJitterPerturbation(brightness=0.4, contrast=0.0, saturation=0.0, hue=0.0)(
-        normalised(pixels), K.repeat(32, 1, 1), (4, 4))
+    out, _ = ColourJitterPerturbation(
+        brightness=0.4, contrast=0.0, saturation=0.0, hue=0.0)(normalised(pixels), K.repeat(32, 1, 1), (4, 4))
     ratio = (out * STD + MEAN) / pixels
     per_image = ratio.flatten(1)
     torch.testing.assert_close(per_image.min(1).values, per_image.max(1).values, atol=1e-4, rtol=0)

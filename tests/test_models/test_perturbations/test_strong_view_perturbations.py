@@ -21,8 +21,11 @@ def intrinsics(batch: int = 4) -> torch.Tensor:
     return torch.tensor([[30.0, 0.0, 17.0], [0.0, 28.0, 11.0], [0.0, 0.0, 1.0]]).repeat(batch, 1, 1)
 
 
-ALWAYS = [RandomGrayscalePerturbation(prob=1.0), GaussianBlurPerturbation(prob=1.0),
-          RandomErasingPerturbation(prob=1.0)]
+ALWAYS = [
+    RandomGrayscalePerturbation(prob=1.0),
+    GaussianBlurPerturbation(prob=1.0),
+    RandomErasingPerturbation(prob=1.0)
+]
 
 
 @pytest.mark.parametrize('perturbation', ALWAYS, ids=lambda p: type(p).__name__)
@@ -39,8 +42,12 @@ def test_inputs_are_left_alone_and_K_is_an_equal_copy(perturbation) -> None:
     assert perturbation.align_to_student(bev) is bev
 
 
-@pytest.mark.parametrize('perturbation', [RandomGrayscalePerturbation(prob=0.0), GaussianBlurPerturbation(prob=0.0),
-                                          RandomErasingPerturbation(prob=0.0)], ids=lambda p: type(p).__name__)
+@pytest.mark.parametrize(
+    'perturbation',
+    [RandomGrayscalePerturbation(prob=0.0),
+     GaussianBlurPerturbation(prob=0.0),
+     RandomErasingPerturbation(prob=0.0)],
+    ids=lambda p: type(p).__name__)
 def test_probability_zero_is_the_identity(perturbation) -> None:
     imgs = normalised_batch()
     torch.testing.assert_close(perturbation(imgs, intrinsics(), (HEIGHT, WIDTH))[0], imgs)
@@ -68,17 +75,16 @@ def test_blur_keeps_constants_and_spreads_an_impulse_as_a_centred_gaussian() -> 
     sigma = 1.5
     impulse = torch.zeros(1, 3, HEIGHT, WIDTH)
     impulse[:, :, 12, 20] = 1.0
-    blurred, _ = GaussianBlurPerturbation(prob=1.0, sigma_range=(sigma, sigma))(impulse, intrinsics(1),
-                                                                                  (HEIGHT, WIDTH))
+    blurred, _ = GaussianBlurPerturbation(prob=1.0, sigma_range=(sigma, sigma))(impulse, intrinsics(1), (HEIGHT, WIDTH))
     image = blurred[0, 0]
     assert image.sum().item() == pytest.approx(1.0, abs=1e-5)
     rows, cols = torch.meshgrid(torch.arange(HEIGHT).float(), torch.arange(WIDTH).float(), indexing='ij')
     # Centred on the impulse (no half-pixel shift: the geometry is kept) with variance sigma^2 per axis.
     assert (image * rows).sum().item() == pytest.approx(12.0, abs=1e-4)
     assert (image * cols).sum().item() == pytest.approx(20.0, abs=1e-4)
-    assert (image * (cols - 20) ** 2).sum().item() == pytest.approx(sigma ** 2, rel=0.02)
+    assert (image * (cols - 20)**2).sum().item() == pytest.approx(sigma**2, rel=0.02)
     offsets = torch.arange(-2, 3).float()
-    expected = torch.exp(-0.5 * (offsets / sigma) ** 2)
+    expected = torch.exp(-0.5 * (offsets / sigma)**2)
     torch.testing.assert_close(image[12, 18:23] / image[12, 20], expected, atol=1e-4, rtol=0)
 
 

@@ -17,15 +17,29 @@ def tiny_model_cfg() -> dict:
     """The PON architecture at toy width (ResNet-18, 32-channel FPN, 16-channel BEV feature)."""
     return dict(
         type='BEVSegmentor',
-        data_preprocessor=dict(type='Det3DDataPreprocessor', mean=[123.675, 116.28, 103.53],
-                               std=[58.395, 57.12, 57.375], bgr_to_rgb=True, pad_size_divisor=1),
+        data_preprocessor=dict(
+            type='Det3DDataPreprocessor',
+            mean=[123.675, 116.28, 103.53],
+            std=[58.395, 57.12, 57.375],
+            bgr_to_rgb=True,
+            pad_size_divisor=1),
         backbone=dict(type='GroupNormResNet', depth=18, out_indices=(1, 2, 3), norm_eval=False),
-        neck=dict(type='mmdet.FPN', in_channels=[128, 256, 512], out_channels=32, start_level=0,
-                  add_extra_convs='on_input', relu_before_extra_convs=True, num_outs=5),
-        view_transformer=dict(type='PONViewTransformer', in_channels=32, out_channels=16, num_groups=4,
-                              reference_focal_length=200.0),
-        decoder=dict(type='PONTopDownDecoder', in_channels=16, channels=16, num_blocks=(1, 1),
-                     norm_cfg=dict(type='GN', num_groups=4)),
+        neck=dict(
+            type='mmdet.FPN',
+            in_channels=[128, 256, 512],
+            out_channels=32,
+            start_level=0,
+            add_extra_convs='on_input',
+            relu_before_extra_convs=True,
+            num_outs=5),
+        view_transformer=dict(
+            type='PONViewTransformer', in_channels=32, out_channels=16, num_groups=4, reference_focal_length=200.0),
+        decoder=dict(
+            type='PONTopDownDecoder',
+            in_channels=16,
+            channels=16,
+            num_blocks=(1, 1),
+            norm_cfg=dict(type='GN', num_groups=4)),
         head=dict(type='DiceBEVHead', in_channels=32))
 
 
@@ -33,15 +47,20 @@ def make_batch(batch_size: int = 2, labeled: bool = True, seed: int = 0) -> dict
     generator = torch.Generator().manual_seed(seed)
     samples = []
     for index in range(batch_size):
-        sample = Det3DDataSample(metainfo=dict(cam2img=np.array(K) * [[1 + 0.1 * index], [1], [1]],
-                                               img_shape=(HEIGHT, WIDTH), ori_shape=(HEIGHT, WIDTH),
-                                               img_path=f'img_{index}.jpg'))
+        sample = Det3DDataSample(
+            metainfo=dict(
+                cam2img=np.array(K) * [[1 + 0.1 * index], [1], [1]],
+                img_shape=(HEIGHT, WIDTH),
+                ori_shape=(HEIGHT, WIDTH),
+                img_path=f'img_{index}.jpg'))
         if labeled:
-            sample.gt_bev_seg = PixelData(label=torch.rand(14, 196, 200, generator=generator) > 0.7,
-                                          valid=torch.rand(1, 196, 200, generator=generator) > 0.2)
+            sample.gt_bev_seg = PixelData(
+                label=torch.rand(14, 196, 200, generator=generator) > 0.7,
+                valid=torch.rand(1, 196, 200, generator=generator) > 0.2)
         samples.append(sample)
-    imgs = [torch.randint(0, 256, (3, HEIGHT, WIDTH), dtype=torch.uint8, generator=generator)
-            for _ in range(batch_size)]
+    imgs = [
+        torch.randint(0, 256, (3, HEIGHT, WIDTH), dtype=torch.uint8, generator=generator) for _ in range(batch_size)
+    ]
     return dict(inputs=dict(img=imgs), data_samples=samples)
 
 
@@ -115,8 +134,9 @@ def test_channels_last_keeps_the_layout_through_init_and_gives_the_same_outputs(
     fast.load_state_dict(reference.state_dict())
     convolutions = [p for p in fast.parameters() if p.dim() == 4 and p.shape[-1] > 1]
     assert convolutions and all(p.is_contiguous(memory_format=torch.channels_last) for p in convolutions)
-    assert not all(p.is_contiguous(memory_format=torch.channels_last)
-                   for p in reference.parameters() if p.dim() == 4 and p.shape[-1] > 1)
+    assert not all(
+        p.is_contiguous(memory_format=torch.channels_last)
+        for p in reference.parameters() if p.dim() == 4 and p.shape[-1] > 1)
     reference.eval()
     fast.eval()
     data = reference.data_preprocessor(make_batch(), training=False)

@@ -14,8 +14,7 @@ from projects.SemiBEVSeg.semibevseg.models.losses import BEVPseudoLabelLoss
 
 
 def cps_cfg(**overrides) -> dict:
-    cfg = dict(type='CPSSegmentor', segmentor=tiny_segmentor_cfg(),
-               data_preprocessor=semi_cfg()['data_preprocessor'])
+    cfg = dict(type='CPSSegmentor', segmentor=tiny_segmentor_cfg(), data_preprocessor=semi_cfg()['data_preprocessor'])
     cfg.update(overrides)
     return cfg
 
@@ -44,8 +43,11 @@ def test_network_1_starts_as_a_lone_segmentor_of_the_same_seed_and_network_2_dif
     torch.testing.assert_close(torch.rand(8), after_lone)
     for key, value in lone.state_dict().items():
         torch.testing.assert_close(model.network_1.state_dict()[key], value)
-    differing = [key for key, value in model.network_2.state_dict().items()
-                 if value.dtype.is_floating_point and not torch.equal(value, model.network_1.state_dict()[key])]
+    differing = [
+        key for key, value in model.network_2.state_dict().items()
+        if value.dtype.is_floating_point and not torch.equal(value,
+                                                             model.network_1.state_dict()[key])
+    ]
     for part in ('backbone.conv1.weight', 'view_transformer.', 'decoder.'):
         assert any(key.startswith(part) for key in differing), part
     # Reproducible: the same seed gives the same second network.
@@ -88,8 +90,7 @@ def test_each_network_learns_from_the_others_hard_labels_and_sends_it_no_gradien
 
 
 def test_pseudo_labels_are_the_other_networks_thresholded_classes() -> None:
-    model = build(pseudo_label_loss=dict(type='BEVPseudoLabelLoss', threshold=0.5, criterion='bce',
-                                         loss_weight=1.0))
+    model = build(pseudo_label_loss=dict(type='BEVPseudoLabelLoss', threshold=0.5, criterion='bce', loss_weight=1.0))
     model.train()
     labels = record_calls(model.pseudo_label_loss, 'pseudo_labels')
     decoded = record_calls(model.network_2, 'decode_bev')

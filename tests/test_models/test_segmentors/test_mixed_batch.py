@@ -25,8 +25,8 @@ def test_split_batch_keeps_batch_order_and_names_a_sample_without_is_labeled() -
         split_batch(samples)
 
 
-@pytest.mark.parametrize('make_cfg', [semi_cfg, cps_cfg, pi_cfg, unimatch_cfg],
-                         ids=['mean-teacher', 'cps', 'pi-model', 'unimatch'])
+@pytest.mark.parametrize(
+    'make_cfg', [semi_cfg, cps_cfg, pi_cfg, unimatch_cfg], ids=['mean-teacher', 'cps', 'pi-model', 'unimatch'])
 def test_sup_weight_scales_the_supervised_terms_and_nothing_else(make_cfg: Callable[..., dict]) -> None:
     register_all_modules(init_default_scope=True)
     losses = {}
@@ -36,8 +36,7 @@ def test_sup_weight_scales_the_supervised_terms_and_nothing_else(make_cfg: Calla
         model.init_weights()
         model.train()
         torch.manual_seed(1)  # the same random perturbations for both weights
-        losses[weight] = model(**model.data_preprocessor(make_batch(labeled=(True, False)), training=True),
-                               mode='loss')
+        losses[weight] = model(**model.data_preprocessor(make_batch(labeled=(True, False)), training=True), mode='loss')
     reference, weighted = losses[1.0], losses[SUP_WEIGHT]
     assert set(weighted) == set(reference) and any(name.startswith('sup_') for name in reference)
     for name, value in reference.items():

@@ -7,16 +7,15 @@ import torch
 from mmdet3d.registry import MODELS
 from mmdet3d.utils import register_all_modules
 from mmengine.runner import load_checkpoint
-from test_semi_bev_segmentor import (HEIGHT, WIDTH, make_batch, make_flip_equivariant, record_calls,
-                                     semi_cfg, tiny_segmentor_cfg)
+from test_semi_bev_segmentor import (HEIGHT, WIDTH, make_batch, make_flip_equivariant, record_calls, semi_cfg,
+                                     tiny_segmentor_cfg)
 
 import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
 from projects.SemiBEVSeg.semibevseg.structures import flip_bev
 
 
 def pi_cfg(**overrides) -> dict:
-    cfg = dict(tiny_segmentor_cfg(), type='PiModelSegmentor',
-               data_preprocessor=semi_cfg()['data_preprocessor'])
+    cfg = dict(tiny_segmentor_cfg(), type='PiModelSegmentor', data_preprocessor=semi_cfg()['data_preprocessor'])
     cfg.update(overrides)
     return cfg
 
@@ -62,7 +61,7 @@ def test_consistency_is_the_flip_aligned_mse_and_trains_both_views() -> None:
     losses = model(**model.data_preprocessor(make_batch(), training=True), mode='loss')
     logits = decoded[0]['output']  # 2 labeled, 2 unlabeled, 2 flipped unlabeled
     plain, flipped = logits[2:4].sigmoid(), logits[4:].sigmoid()
-    torch.testing.assert_close(losses['loss_seg_consistency'], 5e-3 * ((flipped - flip_bev(plain)) ** 2).mean())
+    torch.testing.assert_close(losses['loss_seg_consistency'], 5e-3 * ((flipped - flip_bev(plain))**2).mean())
     # Neither view is detached (unlike Mean Teacher): the consistency sends gradient into both, none into
     # the labeled images' logits.
     grad, = torch.autograd.grad(losses['loss_seg_consistency'], logits)
@@ -84,7 +83,7 @@ def test_consistency_vanishes_for_a_flip_equivariant_network() -> None:
     # Not trivially: the outputs are not mirror-symmetric (cx != W / 2), so the K of the flipped view and
     # the mirroring of the plain view's output both matter.
     plain = decoded[0]['output'][:2].sigmoid()
-    assert ((plain - flip_bev(plain)) ** 2).mean() > 1e-4
+    assert ((plain - flip_bev(plain))**2).mean() > 1e-4
 
 
 def test_supervised_term_is_the_networks_own_loss_and_batches_may_lack_either_part() -> None:
@@ -93,8 +92,9 @@ def test_supervised_term_is_the_networks_own_loss_and_batches_may_lack_either_pa
     mixed = make_batch()
     losses = model(**model.data_preprocessor(copy.deepcopy(mixed), training=True), mode='loss')
     labeled_only = model.data_preprocessor(make_batch(labeled=(True, True)), training=True)
-    expected = model.head.loss(model(**labeled_only, mode='tensor'),
-                               *[t for t in model.ground_truth(labeled_only['data_samples'])])['loss_dice']
+    expected = model.head.loss(
+        model(**labeled_only, mode='tensor'),
+        *[t for t in model.ground_truth(labeled_only['data_samples'])])['loss_dice']
     torch.testing.assert_close(losses['sup_loss_dice'], expected)
     assert set(model(**labeled_only, mode='loss')) == {'sup_loss_dice'}
     unlabeled_only = model.data_preprocessor(make_batch(labeled=(False, False)), training=True)

@@ -4,10 +4,10 @@ import copy
 import numpy as np
 import pytest
 import torch
-from mmdet.engine.hooks import MeanTeacherHook
 from mmdet3d.registry import MODELS
 from mmdet3d.structures import Det3DDataSample
 from mmdet3d.utils import register_all_modules
+from mmdet.engine.hooks import MeanTeacherHook
 from mmengine.hooks import Hook
 from mmengine.runner import load_checkpoint
 from mmengine.structures import PixelData
@@ -26,12 +26,22 @@ def tiny_segmentor_cfg() -> dict:
     return dict(
         type='BEVSegmentor',
         backbone=dict(type='GroupNormResNet', depth=18, out_indices=(1, 2, 3), norm_eval=False),
-        neck=dict(type='mmdet.FPN', in_channels=[128, 256, 512], out_channels=32, start_level=0,
-                  add_extra_convs='on_input', relu_before_extra_convs=True, num_outs=5),
-        view_transformer=dict(type='PONViewTransformer', in_channels=32, out_channels=16, num_groups=4,
-                              reference_focal_length=200.0),
-        decoder=dict(type='PONTopDownDecoder', in_channels=16, channels=16, num_blocks=(1, 1),
-                     norm_cfg=dict(type='GN', num_groups=4)),
+        neck=dict(
+            type='mmdet.FPN',
+            in_channels=[128, 256, 512],
+            out_channels=32,
+            start_level=0,
+            add_extra_convs='on_input',
+            relu_before_extra_convs=True,
+            num_outs=5),
+        view_transformer=dict(
+            type='PONViewTransformer', in_channels=32, out_channels=16, num_groups=4, reference_focal_length=200.0),
+        decoder=dict(
+            type='PONTopDownDecoder',
+            in_channels=16,
+            channels=16,
+            num_blocks=(1, 1),
+            norm_cfg=dict(type='GN', num_groups=4)),
         head=dict(type='DiceBEVHead', in_channels=32))
 
 
@@ -39,8 +49,12 @@ def semi_cfg(**overrides) -> dict:
     cfg = dict(
         type='SemiBEVSegmentor',
         segmentor=tiny_segmentor_cfg(),
-        data_preprocessor=dict(type='Det3DDataPreprocessor', mean=[123.675, 116.28, 103.53],
-                               std=[58.395, 57.12, 57.375], bgr_to_rgb=True, pad_size_divisor=1))
+        data_preprocessor=dict(
+            type='Det3DDataPreprocessor',
+            mean=[123.675, 116.28, 103.53],
+            std=[58.395, 57.12, 57.375],
+            bgr_to_rgb=True,
+            pad_size_divisor=1))
     cfg.update(overrides)
     return cfg
 
@@ -61,16 +75,20 @@ def make_batch(labeled=(True, True, False, False), seed: int = 0, imgs=None) -> 
     generator = torch.Generator().manual_seed(seed)
     samples = []
     for index, is_labeled in enumerate(labeled):
-        sample = Det3DDataSample(metainfo=dict(cam2img=(K * [[1 + 0.05 * index], [1], [1]]).tolist(),
-                                               img_shape=(HEIGHT, WIDTH), ori_shape=(HEIGHT, WIDTH),
-                                               img_path=f'img_{index}.jpg', is_labeled=is_labeled))
+        sample = Det3DDataSample(
+            metainfo=dict(
+                cam2img=(K * [[1 + 0.05 * index], [1], [1]]).tolist(),
+                img_shape=(HEIGHT, WIDTH),
+                ori_shape=(HEIGHT, WIDTH),
+                img_path=f'img_{index}.jpg',
+                is_labeled=is_labeled))
         if is_labeled:
-            sample.gt_bev_seg = PixelData(label=torch.rand(14, 196, 200, generator=generator) > 0.7,
-                                          valid=torch.rand(1, 196, 200, generator=generator) > 0.2)
+            sample.gt_bev_seg = PixelData(
+                label=torch.rand(14, 196, 200, generator=generator) > 0.7,
+                valid=torch.rand(1, 196, 200, generator=generator) > 0.2)
         samples.append(sample)
     if imgs is None:
-        imgs = [torch.randint(0, 256, (3, HEIGHT, WIDTH), dtype=torch.uint8, generator=generator)
-                for _ in labeled]
+        imgs = [torch.randint(0, 256, (3, HEIGHT, WIDTH), dtype=torch.uint8, generator=generator) for _ in labeled]
     return dict(inputs=dict(img=imgs), data_samples=samples)
 
 
@@ -141,8 +159,8 @@ def test_teacher_receives_no_gradient_and_builds_no_graph() -> None:
     sum(losses.values()).backward()
     assert all(param.grad is None for param in model.teacher.parameters())
     # The consistency losses alone train the student, through every part.
-    for part in (model.student.backbone.conv1, model.student.view_transformer.levels[0].dense,
-                 model.student.decoder, model.student.head.classifier):
+    for part in (model.student.backbone.conv1, model.student.view_transformer.levels[0].dense, model.student.decoder,
+                 model.student.head.classifier):
         grads = [param.grad for param in part.parameters()]
         assert all(grad is not None for grad in grads) and sum(grad.abs().sum() for grad in grads) > 0
 
@@ -164,8 +182,7 @@ def test_loss_terms_and_their_switches() -> None:
     losses = no_features(**no_features.data_preprocessor(copy.deepcopy(data), training=True), mode='loss')
     assert set(losses) == {'sup_loss_dice', 'loss_seg_consistency'}
 
-    sup_only = build(seg_consistency_loss=None, feature_consistency_loss=dict(type='mmdet.MSELoss',
-                                                                              loss_weight=0.0))
+    sup_only = build(seg_consistency_loss=None, feature_consistency_loss=dict(type='mmdet.MSELoss', loss_weight=0.0))
     sup_only.train()
     teacher_calls = record_calls(sup_only.teacher, 'extract_bev_feature')
     losses = sup_only(**sup_only.data_preprocessor(copy.deepcopy(data), training=True), mode='loss')
@@ -184,12 +201,11 @@ def test_consistency_weights_are_lambda1_and_lambda2() -> None:
     losses = model(**model.data_preprocessor(make_batch(), training=True), mode='loss')
     student_probs = calls[0]['output'][2:].sigmoid()
     teacher_probs = flip_bev(teacher_logits[0]['output'].sigmoid())
-    torch.testing.assert_close(losses['loss_seg_consistency'],
-                               2e-3 * ((student_probs - teacher_probs) ** 2).mean())
+    torch.testing.assert_close(losses['loss_seg_consistency'], 2e-3 * ((student_probs - teacher_probs)**2).mean())
     student_feature = student_features[0]['output'][2:]
     teacher_feature = flip_bev(teacher_features[0]['output'])
     torch.testing.assert_close(losses['loss_feature_consistency'],
-                               2e-4 * ((student_feature - teacher_feature) ** 2).mean())
+                               2e-4 * ((student_feature - teacher_feature)**2).mean())
 
 
 def test_consistency_relative_to_supervised_rescales_each_term_but_keeps_its_gradient_direction() -> None:
@@ -205,10 +221,9 @@ def test_consistency_relative_to_supervised_rescales_each_term_but_keeps_its_gra
     for name, weight in weights.items():
         torch.testing.assert_close(losses[name], weight * supervised.detach())
         # Same network, same batch: the rescaled term is the paper's term times a constant.
-        paper_grad = torch.autograd.grad(paper_losses[name], paper.student.neck.fpn_convs[0].conv.weight,
-                                         retain_graph=True)[0]
-        grad = torch.autograd.grad(losses[name], relative.student.neck.fpn_convs[0].conv.weight,
-                                   retain_graph=True)[0]
+        paper_grad = torch.autograd.grad(
+            paper_losses[name], paper.student.neck.fpn_convs[0].conv.weight, retain_graph=True)[0]
+        grad = torch.autograd.grad(losses[name], relative.student.neck.fpn_convs[0].conv.weight, retain_graph=True)[0]
         cosine = torch.nn.functional.cosine_similarity(paper_grad.flatten(), grad.flatten(), dim=0)
         assert cosine > 0.999
         assert grad.norm() > 10 * paper_grad.norm()  # the paper's 1e-3-scale term now acts
@@ -237,8 +252,8 @@ def make_flip_equivariant(segmentor: nn.Module) -> None:
                 param.copy_(torch.linspace(-1, 1, param.numel()))
             else:
                 param.zero_()
-        for module in list(segmentor.view_transformer.modules()) + list(segmentor.decoder.modules()) + [
-                segmentor.head.classifier]:
+        for module in list(segmentor.view_transformer.modules()) + list(
+                segmentor.decoder.modules()) + [segmentor.head.classifier]:
             if isinstance(module, (nn.Conv2d, nn.ConvTranspose2d)):
                 module.weight.copy_((module.weight + module.weight.flip(-1)) / 2)
 
@@ -250,8 +265,7 @@ def test_consistency_vanishes_for_equal_flip_equivariant_networks_on_a_symmetric
     model.teacher.load_state_dict(model.student.state_dict())
     half = torch.randint(0, 256, (3, HEIGHT, WIDTH // 2), dtype=torch.uint8)
     symmetric = torch.cat([half, half.flip(-1)], -1)
-    data = model.data_preprocessor(make_batch(labeled=(False, False), imgs=[symmetric, symmetric]),
-                                   training=True)
+    data = model.data_preprocessor(make_batch(labeled=(False, False), imgs=[symmetric, symmetric]), training=True)
     teacher_logits = record_calls(model.teacher, 'decode_bev')
     losses = model(**data, mode='loss')
     assert losses['loss_seg_consistency'].item() == pytest.approx(0.0, abs=1e-12)
@@ -259,12 +273,12 @@ def test_consistency_vanishes_for_equal_flip_equivariant_networks_on_a_symmetric
     # The outputs are not mirror-symmetric themselves (cx != W / 2): without mapping the teacher into the
     # student's frame, or with the teacher's K given to the student, the loss would not vanish.
     teacher_probs = teacher_logits[0]['output'].sigmoid()
-    assert ((teacher_probs - flip_bev(teacher_probs)) ** 2).mean() > 1e-4
+    assert ((teacher_probs - flip_bev(teacher_probs))**2).mean() > 1e-4
 
 
 def test_colour_jitter_of_zero_strength_leaves_equal_networks_consistent() -> None:
-    model = build(perturbations=[dict(type='ColourJitterPerturbation', brightness=0.0, contrast=0.0,
-                                      saturation=0.0, hue=0.0)])
+    model = build(
+        perturbations=[dict(type='ColourJitterPerturbation', brightness=0.0, contrast=0.0, saturation=0.0, hue=0.0)])
     # The frozen teacher normalises its BatchNorm stem with running statistics; equal networks means
     # the student does so too (in training it would use batch statistics).
     model.eval()
@@ -337,17 +351,20 @@ class EMARecorder(Hook):
         self.deviations, self.log_keys, self.unlabeled_K = [], [], []
 
     def before_train_iter(self, runner, batch_idx: int, data_batch: dict = None) -> None:
-        self.before = {key: value.clone() for key, value in runner.model.teacher.state_dict().items()
-                       if value.dtype.is_floating_point}
-        self.unlabeled_K += [sample.metainfo['cam2img'] for sample in data_batch['data_samples']
-                             if not sample.metainfo['is_labeled']]
+        self.before = {
+            key: value.clone()
+            for key, value in runner.model.teacher.state_dict().items() if value.dtype.is_floating_point
+        }
+        self.unlabeled_K += [
+            sample.metainfo['cam2img'] for sample in data_batch['data_samples'] if not sample.metainfo['is_labeled']
+        ]
 
     def after_train_iter(self, runner, batch_idx: int, data_batch: dict = None, outputs: dict = None) -> None:
         teacher, student = runner.model.teacher.state_dict(), runner.model.student.state_dict()
         decay = min(1 - 1 / (runner.iter + 2), self.max_decay)  # update t = runner.iter + 1
-        self.deviations.append(max(
-            (teacher[key] - (decay * before + (1 - decay) * student[key])).abs().max().item()
-            for key, before in self.before.items()))
+        self.deviations.append(
+            max((teacher[key] - (decay * before + (1 - decay) * student[key])).abs().max().item()
+                for key, before in self.before.items()))
         self.log_keys.append(set(outputs))
 
 

@@ -56,8 +56,11 @@ def test_predict_and_tensor_run_on_predict_on_the_first_network_by_default() -> 
                                               ('CPSSegmentor', ('network_1', 'network_2'))])
 def test_a_wrong_predict_on_names_the_model_and_its_networks(segmentor: str, names: Tuple[str, str]) -> None:
     register_all_modules(init_default_scope=True)
-    cfg = dict(type=segmentor, segmentor=tiny_segmentor_cfg(), data_preprocessor=semi_cfg()['data_preprocessor'],
-               semi_test_cfg=dict(predict_on='ema'))
+    cfg = dict(
+        type=segmentor,
+        segmentor=tiny_segmentor_cfg(),
+        data_preprocessor=semi_cfg()['data_preprocessor'],
+        semi_test_cfg=dict(predict_on='ema'))
     message = f"{segmentor}: semi_test_cfg.predict_on must be '{names[0]}' or '{names[1]}', got 'ema'"
     with pytest.raises(ValueError, match=message):
         MODELS.build(cfg)

@@ -16,8 +16,7 @@ UNSUPERVISED = ('loss_strong_view_1', 'loss_strong_view_2', 'loss_feature_pertur
 
 
 def unimatch_cfg(**overrides) -> dict:
-    cfg = dict(tiny_segmentor_cfg(), type='UniMatchSegmentor',
-               data_preprocessor=semi_cfg()['data_preprocessor'])
+    cfg = dict(tiny_segmentor_cfg(), type='UniMatchSegmentor', data_preprocessor=semi_cfg()['data_preprocessor'])
     cfg.update(overrides)
     return cfg
 
@@ -92,8 +91,9 @@ def test_feature_stream_decodes_the_weak_features_with_channel_dropout() -> None
 
 
 def test_a_geometric_strong_view_moves_its_pseudo_labels_with_it() -> None:
-    model = build(strong_perturbations=[dict(type='HorizontalFlipPerturbation')],
-                  pseudo_label_loss=dict(type='BEVPseudoLabelLoss', loss_weight=1.0))
+    model = build(
+        strong_perturbations=[dict(type='HorizontalFlipPerturbation')],
+        pseudo_label_loss=dict(type='BEVPseudoLabelLoss', loss_weight=1.0))
     model.train()
     decoded = record_calls(model, 'decode_bev')
     calls = record_calls(model, 'extract_bev_feature')

@@ -13,15 +13,17 @@ from mmcv.ops.multi_scale_deform_attn import multi_scale_deformable_attn_pytorch
 from mmdet3d.registry import MODELS
 
 from projects.SemiBEVSeg.semibevseg.models.view_transformers import BEVFormerViewTransformer
-from projects.SemiBEVSeg.semibevseg.models.view_transformers.bevformer_layers import (
-    PillarCrossAttention, level_reference_points, pillar_points, project_pillar_points)
+from projects.SemiBEVSeg.semibevseg.models.view_transformers.bevformer_layers import (PillarCrossAttention,
+                                                                                      level_reference_points,
+                                                                                      pillar_points,
+                                                                                      project_pillar_points)
 from projects.SemiBEVSeg.semibevseg.structures import (BEVGrid, flip_bev, flip_intrinsics, project_to_image,
                                                        scale_intrinsics)
 
 IMG_SHAPE = (600, 800)  # H, W of the network input
 # nuScenes CAM_FRONT intrinsics resized from 1600 x 900 to 800 x 600.
-NUSCENES_K = scale_intrinsics(np.array([[1266.4, 0.0, 816.3], [0.0, 1266.4, 491.5], [0.0, 0.0, 1.0]]),
-                              800 / 1600, 600 / 900)
+NUSCENES_K = scale_intrinsics(
+    np.array([[1266.4, 0.0, 816.3], [0.0, 1266.4, 491.5], [0.0, 0.0, 1.0]]), 800 / 1600, 600 / 900)
 HEIGHTS = (-2.0, 0.0, 1.5, 4.0)  # y down; 1.5 m is the ground under a camera mounted 1.5 m high
 STRIDES = (8, 16, 32, 64, 128)
 
@@ -84,8 +86,7 @@ def test_deformable_attention_reads_the_projected_pixel_on_every_level(height: i
     reference = level_reference_points(pixels, shapes, STRIDES).reshape(1, -1, len(STRIDES), 2).double()
     pixels = pixels.reshape(1, -1, 2).double()
     for level, (stride, (rows, cols)) in enumerate(zip(STRIDES, shapes.tolist())):
-        v, u = torch.meshgrid(stride * torch.arange(rows) + 0.5, stride * torch.arange(cols) + 0.5,
-                              indexing='ij')
+        v, u = torch.meshgrid(stride * torch.arange(rows) + 0.5, stride * torch.arange(cols) + 0.5, indexing='ij')
         sampled = sample_at(torch.stack([u, v])[None].double(), reference[:, :, level])
         interior = visible.reshape(1, -1) & (pixels >= 0.5).all(-1) & \
             (pixels <= pixels.new_tensor([u.max(), v.max()])).all(-1)  # between the outermost centres
@@ -121,8 +122,13 @@ def as_sampler(attention: PillarCrossAttention) -> PillarCrossAttention:
 def sampler_view_transformer(channels: int, heights: Tuple[float, ...] = (0.0, 1.0)) -> BEVFormerViewTransformer:
     """A BEVFormer VT on the 98 x 100 grid whose first cross-attention is a pure sampler."""
     torch.manual_seed(0)
-    view_transformer = small_view_transformer(in_channels=channels, num_levels=len(STRIDES), embed_dims=channels,
-                                              query_resolution=None, num_layers=1, pillar_heights=heights)
+    view_transformer = small_view_transformer(
+        in_channels=channels,
+        num_levels=len(STRIDES),
+        embed_dims=channels,
+        query_resolution=None,
+        num_layers=1,
+        pillar_heights=heights)
     as_sampler(view_transformer.layers[0].cross_attention)
     return view_transformer.eval()
 
@@ -139,8 +145,8 @@ def sampled_bev(view_transformer: BEVFormerViewTransformer, value: torch.Tensor,
 
 
 @pytest.mark.parametrize('height, width', [(600, 800), (300, 400)])
-def test_a_vertical_line_reaches_the_bev_column_it_projects_to_on_every_level(
-        height: int, width: int, centre_tap_pyramid) -> None:
+def test_a_vertical_line_reaches_the_bev_column_it_projects_to_on_every_level(height: int, width: int,
+                                                                              centre_tap_pyramid) -> None:
     view_transformer = sampler_view_transformer(channels=4, heights=(0.0, ))
     deformable = view_transformer.layers[0].cross_attention.deformable_attention
     for linear in (deformable.value_proj, deformable.output_proj):  # read the value as it is
@@ -161,15 +167,17 @@ def test_a_vertical_line_reaches_the_bev_column_it_projects_to_on_every_level(
         # A K that puts the centre of cell (row, cell) exactly on the line.
         u, focal = stride * column + 0.5, 0.8 * width
         cell = int(np.argmin(np.abs(focal * x_centres / z + width / 2 - u)))
-        K = torch.tensor([[[focal, 0.0, u - focal * x_centres[cell] / z], [0.0, focal, height / 2],
-                           [0.0, 0.0, 1.0]]])
+        K = torch.tensor([[[focal, 0.0, u - focal * x_centres[cell] / z], [0.0, focal, height / 2], [0.0, 0.0, 1.0]]])
         # Uniform weights over the levels: the line's level contributes 1 / L of what it holds.
         bev = sampled_bev(view_transformer, value, shapes, K, (height, width))[0, 0] * len(STRIDES)
         assert int(bev[row].argmax()) == cell, f'stride {stride}'
         assert bev[row, cell].item() == pytest.approx(1.0, abs=1e-5), f'stride {stride}'
 
 
-def ramp_value(batch: int, height: int, width: int, mirrored: bool = False,
+def ramp_value(batch: int,
+               height: int,
+               width: int,
+               mirrored: bool = False,
                channels: int = 8) -> Tuple[torch.Tensor, torch.Tensor]:
     """Flattened levels ``B x S x C`` (and ``L x 2`` shapes) of a scene linear in the pixel, laid out where the
     network computes each cell (``u = s j + 0.5``); ``mirrored``: those of the flipped image (``u -> W - u``)."""
@@ -192,15 +200,15 @@ def test_mirrored_image_features_and_flipped_K_give_the_flipped_bev_reading(heig
     # cross-attention with zero offsets. Value and output projections stay random (linear).
     heights = (0.0, 1.0)
     view_transformer = sampler_view_transformer(channels=8, heights=heights)
-    K = scale_intrinsics(np.stack([NUSCENES_K, NUSCENES_K * np.array([[0.9, 1, 1.06], [1, 1.1, 0.95], [1, 1, 1]])]),
-                         width / 800, height / 600)
+    K = scale_intrinsics(
+        np.stack([NUSCENES_K, NUSCENES_K * np.array([[0.9, 1, 1.06], [1, 1.1, 0.95], [1, 1, 1]])]), width / 800,
+        height / 600)
     K_tensor = torch.tensor(K, dtype=torch.float32)
     value, shapes = ramp_value(2, height, width)
     mirrored, _ = ramp_value(2, height, width, mirrored=True)
     with torch.no_grad():
         bev = sampled_bev(view_transformer, value, shapes, K_tensor, (height, width))
-        bev_flipped = sampled_bev(view_transformer, mirrored, shapes, flip_intrinsics(K_tensor, width),
-                                  (height, width))
+        bev_flipped = sampled_bev(view_transformer, mirrored, shapes, flip_intrinsics(K_tensor, width), (height, width))
     # Cells all of whose pillar points lie between the outermost cell centres of every level, in both views.
     points = pillar_points(view_transformer.query_grid, heights).reshape(-1, 3).double().numpy()
     last = np.array([[s * (w - 1) + 0.5, s * (h - 1) + 0.5] for s, (h, w) in zip(STRIDES, shapes.tolist())])
@@ -209,19 +217,16 @@ def test_mirrored_image_features_and_flipped_K_give_the_flipped_bev_reading(heig
         uv = project_to_image(k, points)
         for pixel in (uv, uv * [-1, 1] + [width, 0]):
             interior &= np.all((pixel >= 0.5) & (pixel <= last.min(0)), axis=1)
-    interior = torch.from_numpy(interior.reshape(-1, len(heights)).all(-1).reshape(
-        view_transformer.query_grid.shape))
+    interior = torch.from_numpy(interior.reshape(-1, len(heights)).all(-1).reshape(view_transformer.query_grid.shape))
     assert interior.sum() > 200
     scale = bev.abs().max().item()
     # Compared on the original's cells: flip_bev maps the flipped view's cell X - 1 - j onto cell j.
-    torch.testing.assert_close(flip_bev(bev_flipped)[..., interior], bev[..., interior], rtol=0,
-                               atol=1e-5 * scale)
+    torch.testing.assert_close(flip_bev(bev_flipped)[..., interior], bev[..., interior], rtol=0, atol=1e-5 * scale)
     # Content that is the same in every column is consistent on every cell, the image's border cells included.
     constant = torch.ones_like(value)
     with torch.no_grad():
         bev = sampled_bev(view_transformer, constant, shapes, K_tensor, (height, width))
-        bev_flipped = sampled_bev(view_transformer, constant, shapes, flip_intrinsics(K_tensor, width),
-                                  (height, width))
+        bev_flipped = sampled_bev(view_transformer, constant, shapes, flip_intrinsics(K_tensor, width), (height, width))
     torch.testing.assert_close(bev_flipped, flip_bev(bev), rtol=1e-5, atol=1e-5)
 
 
@@ -240,7 +245,7 @@ def test_pillar_pixels_keep_full_precision_under_autocast() -> None:
 def test_points_behind_the_camera_or_outside_the_image_are_masked() -> None:
     grid = BEVGrid(x_min=-8.0, x_max=8.0, z_min=-4.0, z_max=4.0, resolution=1.0)
     K = torch.tensor([[[200.0, 0.0, 400.0], [0.0, 200.0, 300.0], [0.0, 0.0, 1.0]]])
-    points = pillar_points(grid, (0.5,))
+    points = pillar_points(grid, (0.5, ))
     _, visible = project_pillar_points(points, K, IMG_SHAPE)
     x, y, z = points[:, 0].unbind(-1)
     u, v = 200 * x / z + 400, 200 * y / z + 300
@@ -254,8 +259,8 @@ def test_points_behind_the_camera_or_outside_the_image_are_masked() -> None:
 
 def test_cross_attention_leaves_unseen_queries_alone_and_ignores_masked_points() -> None:
     torch.manual_seed(0)
-    attention = PillarCrossAttention(embed_dims=16, num_heads=2, num_levels=2, num_points=2,
-                                     num_pillar_points=3, dropout=0.0).eval()
+    attention = PillarCrossAttention(
+        embed_dims=16, num_heads=2, num_levels=2, num_points=2, num_pillar_points=3, dropout=0.0).eval()
     shapes = torch.tensor([[8, 10], [4, 5]])
     value = torch.randn(2, 100, 16)
     query, query_pos = torch.randn(2, 6, 16), torch.randn(2, 6, 16)
@@ -272,8 +277,15 @@ def test_cross_attention_leaves_unseen_queries_alone_and_ignores_masked_points()
 
 
 def small_view_transformer(**kwargs) -> BEVFormerViewTransformer:
-    config = dict(type='BEVFormerViewTransformer', in_channels=16, num_levels=3, embed_dims=32, num_heads=2,
-                  num_layers=2, query_resolution=1.0, feedforward_channels=64)
+    config = dict(
+        type='BEVFormerViewTransformer',
+        in_channels=16,
+        num_levels=3,
+        embed_dims=32,
+        num_heads=2,
+        num_layers=2,
+        query_resolution=1.0,
+        feedforward_channels=64)
     config.update(kwargs)
     return MODELS.build(config)
 
@@ -293,7 +305,7 @@ def test_output_shape_and_gradients_reach_queries_and_image_features() -> None:
     features, cam2img, img_shape = small_inputs()
     bev = view_transformer(features, cam2img, img_shape)
     assert bev.shape == (2, 64, 98, 100)
-    (bev ** 2).mean().backward()
+    (bev**2).mean().backward()
     assert view_transformer.bev_queries.weight.grad.abs().sum() > 0
     assert all(feature.grad.abs().sum() > 0 for feature in features)
     offsets = view_transformer.layers[0].cross_attention.deformable_attention.sampling_offsets
@@ -316,7 +328,7 @@ def test_gradient_checkpointing_gives_the_same_output_and_gradients() -> None:
         with torch.autograd.graph.saved_tensors_hooks(pack, lambda tensor: tensor):
             bev = view_transformer(features, cam2img, img_shape)
         saved_bytes.append(sum(saved))
-        (bev ** 2).mean().backward()
+        (bev**2).mean().backward()
         results.append((bev.detach(), view_transformer.bev_queries.weight.grad, features[0].grad.clone()))
         for feature in features:
             feature.grad = None
@@ -398,8 +410,10 @@ def test_every_method_and_ablation_config_takes_the_bevformer_view_transformer()
     from projects.SemiBEVSeg.semibevseg.engine import load_config
     root = Path(__file__).resolve().parents[3]
     fragment = load_config(str(root / 'configs/_base_/models/bevformer-vt.py'))
-    by_width = {cfg['in_channels']: cfg for cfg in (fragment.bevformer_view_transformer,
-                                                    fragment.bevformer_view_transformer_cpu)}
+    by_width = {
+        cfg['in_channels']: cfg
+        for cfg in (fragment.bevformer_view_transformer, fragment.bevformer_view_transformer_cpu)
+    }
     # Every runnable config: fragments under any _base_ folder hold no model of their own.
     configs = sorted(path for path in (root / 'configs').glob('[!_]*/**/*.py') if '_base_' not in path.parts)
     assert len(configs) > 40

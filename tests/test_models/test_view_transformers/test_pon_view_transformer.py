@@ -20,8 +20,9 @@ K_800 = np.array([[633.2, 0.0, 408.2], [0.0, 844.3, 327.7], [0.0, 0.0, 1.0]])
 
 def feature_levels(batch: int, height: int, width: int, channels: int = 16, seed: int = 0) -> list:
     generator = torch.Generator().manual_seed(seed)
-    return [torch.randn(batch, channels, math.ceil(height / s), math.ceil(width / s), generator=generator)
-            for s in STRIDES]
+    return [
+        torch.randn(batch, channels, math.ceil(height / s), math.ceil(width / s), generator=generator) for s in STRIDES
+    ]
 
 
 def ramp_levels(batch: int, height: int, width: int, mirrored: bool = False, channels: int = 16) -> list:
@@ -50,8 +51,8 @@ def small_transformer(**kwargs) -> PONViewTransformer:
 def test_layout_is_the_paper_table() -> None:
     layouts = pon_pyramid_layout(BEVGrid().with_resolution(0.5), STRIDES, 630.0, (-2.0, 4.0))
     table = [(l.stride, l.z_min, l.z_max, l.in_height, l.out_depth) for l in layouts]
-    assert table == [(8, 39.0, 50.0, 13, 22), (16, 19.5, 39.0, 13, 39), (32, 9.5, 19.5, 13, 20),
-                     (64, 4.5, 9.5, 14, 10), (128, 1.0, 4.5, 30, 7)]
+    assert table == [(8, 39.0, 50.0, 13, 22), (16, 19.5, 39.0, 13, 39), (32, 9.5, 19.5, 13, 20), (64, 4.5, 9.5, 14, 10),
+                     (128, 1.0, 4.5, 30, 7)]
 
 
 @pytest.mark.parametrize('focal', [630.0, 315.0, 700.0])
@@ -109,8 +110,7 @@ def test_resampling_location_is_the_projection_of_each_cell_centre() -> None:
 
 def test_crop_is_centred_where_y_mid_projects_at_the_band_start() -> None:
     transformer = small_transformer()
-    K = torch.tensor(np.stack([K_800, K_800 * np.array([[1, 1, 1], [1, 1.3, 0.6], [1, 1, 1]])]),
-                     dtype=torch.float32)
+    K = torch.tensor(np.stack([K_800, K_800 * np.array([[1, 1, 1], [1, 1.3, 0.6], [1, 1, 1]])]), dtype=torch.float32)
     for level in transformer.levels:
         stride, height = level.layout.stride, level.layout.in_height
         v = 1.0 * K[:, 1, 1].double() / level.layout.z_min + K[:, 1, 2].double()
@@ -129,8 +129,8 @@ def test_crop_is_centred_where_y_mid_projects_at_the_band_start() -> None:
 def test_each_batch_item_uses_its_own_intrinsics() -> None:
     transformer = small_transformer()
     features = feature_levels(2, 600, 800)
-    K = torch.tensor(np.stack([K_800, K_800 * np.array([[1.2, 1, 0.8], [1, 1.1, 1.2], [1, 1, 1]])]),
-                     dtype=torch.float32)
+    K = torch.tensor(
+        np.stack([K_800, K_800 * np.array([[1.2, 1, 0.8], [1, 1.1, 1.2], [1, 1, 1]])]), dtype=torch.float32)
     batched = transformer(features, K, (600, 800))
     for b in range(2):
         alone = transformer([f[b:b + 1] for f in features], K[b:b + 1], (600, 800))
@@ -138,8 +138,8 @@ def test_each_batch_item_uses_its_own_intrinsics() -> None:
 
 
 @pytest.mark.parametrize('height, width', [(600, 800), (300, 400)])
-def test_a_vertical_line_reaches_the_bev_column_it_projects_to_on_every_level(
-        height: int, width: int, centre_tap_pyramid) -> None:
+def test_a_vertical_line_reaches_the_bev_column_it_projects_to_on_every_level(height: int, width: int,
+                                                                              centre_tap_pyramid) -> None:
     transformer = small_transformer()
     x_centres = transformer.feature_grid.x_centres()
     for index, level in enumerate(transformer.levels):
@@ -154,8 +154,7 @@ def test_a_vertical_line_reaches_the_bev_column_it_projects_to_on_every_level(
         u, row, focal = stride * column + 0.5, depth // 2, 0.8 * width
         z = level.z_centres[row].item()
         cell = int(np.argmin(np.abs(focal * x_centres / z + width / 2 - u)))
-        K = torch.tensor([[[focal, 0.0, u - focal * x_centres[cell] / z], [0.0, focal, height / 2],
-                           [0.0, 0.0, 1.0]]])
+        K = torch.tensor([[[focal, 0.0, u - focal * x_centres[cell] / z], [0.0, focal, height / 2], [0.0, 0.0, 1.0]]])
         bev = level.resample(feature[:, :, :1].expand(-1, -1, depth, -1), K, width)[0, 0]  # out_depth x X
         assert int(bev[row].argmax()) == cell, f'stride {stride}'
         assert bev[row, cell].item() == pytest.approx(1.0, abs=1e-5), f'stride {stride}'
@@ -176,8 +175,7 @@ def interior_cells(transformer: PONViewTransformer, K: np.ndarray, width: int) -
 
 
 @pytest.mark.parametrize('height, width', [(600, 800), (300, 400)])
-def test_mirrored_image_features_and_flipped_intrinsics_give_the_flipped_bev_feature(height: int,
-                                                                                   width: int) -> None:
+def test_mirrored_image_features_and_flipped_intrinsics_give_the_flipped_bev_feature(height: int, width: int) -> None:
     transformer = small_transformer()
     for level in transformer.levels:
         # GroupNorm's statistics run over the level's columns, which are not the mirror of the flipped image's
@@ -185,8 +183,8 @@ def test_mirrored_image_features_and_flipped_intrinsics_give_the_flipped_bev_fea
         # with every level affine in its input, the linear ramps below are resampled exactly.
         level.norm = torch.nn.Identity()
         torch.nn.init.constant_(level.reduce.bias, 20.0)
-    K = scale_intrinsics(np.stack([K_800, K_800 * np.array([[0.9, 1, 1.06], [1, 1.1, 0.95], [1, 1, 1]])]),
-                         width / 800, height / 600)
+    K = scale_intrinsics(
+        np.stack([K_800, K_800 * np.array([[0.9, 1, 1.06], [1, 1.1, 0.95], [1, 1, 1]])]), width / 800, height / 600)
     K_tensor = torch.tensor(K, dtype=torch.float32)
     out = transformer(ramp_levels(2, height, width), K_tensor, (height, width))
     mirrored = ramp_levels(2, height, width, mirrored=True)
@@ -196,12 +194,14 @@ def test_mirrored_image_features_and_flipped_intrinsics_give_the_flipped_bev_fea
         assert band.sum() >= 10  # every level is checked
     scale = out.abs().max().item()
     # Compared on the original's cells: flip_bev maps the flipped view's cell X - 1 - j onto cell j.
-    torch.testing.assert_close(flip_bev(out_flipped)[..., interior], out[..., interior], rtol=0,
-                               atol=1e-5 * scale)
+    torch.testing.assert_close(flip_bev(out_flipped)[..., interior], out[..., interior], rtol=0, atol=1e-5 * scale)
     # Content that is the same in every column is consistent on every cell, the image's border cells included.
     constant = [torch.ones_like(level) for level in mirrored]
-    torch.testing.assert_close(transformer(constant, flip_intrinsics(K_tensor, width), (height, width)),
-                               flip_bev(transformer(constant, K_tensor, (height, width))), rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(
+        transformer(constant, flip_intrinsics(K_tensor, width), (height, width)),
+        flip_bev(transformer(constant, K_tensor, (height, width))),
+        rtol=1e-5,
+        atol=1e-5)
     # The flipped feature map is not what the network computes on the flipped image (its column j holds the
     # original's column W_l - 1 - j, computed at s (W_l - 1 - j) + 0.5, not at W - s j - 0.5): it must fail.
     out_wrong = transformer([level.flip(-1) for level in ramp_levels(2, height, width)],

@@ -2,5 +2,7 @@
 from .measurement import (NUSCENES_CAM_FRONT_K, NUSCENES_IMAGE_SIZE, build_config_model, config_input_size,
                           scaled_cam_front_intrinsics)
 
-__all__ = ['NUSCENES_CAM_FRONT_K', 'NUSCENES_IMAGE_SIZE', 'build_config_model', 'config_input_size',
-           'scaled_cam_front_intrinsics']
+__all__ = [
+    'NUSCENES_CAM_FRONT_K', 'NUSCENES_IMAGE_SIZE', 'build_config_model', 'config_input_size',
+    'scaled_cam_front_intrinsics'
+]

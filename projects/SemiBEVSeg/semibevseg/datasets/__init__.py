@@ -9,6 +9,6 @@ from .transforms import __all__ as _transforms_all
 
 __all__ = [
     'BEV_PALETTE', 'BEVLabelRenderer', 'CameraLabelInputs', 'MapLayerGeometry', 'camera_label_inputs',
-    'convert_nuscenes', 'split_labeled', 'LabeledUnlabeledDataset', 'NuScenesBEVSegDataset', 'DEFAULT_SAMPLES_PER_SCENE', 'DEFAULT_SCENES',
-    'SyntheticWorld', 'WorldConfig', 'generate_synthetic_world'
+    'convert_nuscenes', 'split_labeled', 'LabeledUnlabeledDataset', 'NuScenesBEVSegDataset',
+    'DEFAULT_SAMPLES_PER_SCENE', 'DEFAULT_SCENES', 'SyntheticWorld', 'WorldConfig', 'generate_synthetic_world'
 ] + list(_transforms_all)

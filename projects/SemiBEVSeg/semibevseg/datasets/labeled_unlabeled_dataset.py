@@ -22,8 +22,7 @@ class LabeledUnlabeledDataset(ConcatDataset):
         if len(datasets) != 2:
             raise ValueError(f'LabeledUnlabeledDataset takes [labeled, unlabeled], got {len(datasets)} datasets')
         # Built here so that an empty subset is named before ConcatDataset fails on it anonymously.
-        labeled, unlabeled = [DATASETS.build(dataset) if isinstance(dataset, dict) else dataset
-                              for dataset in datasets]
+        labeled, unlabeled = [DATASETS.build(dataset) if isinstance(dataset, dict) else dataset for dataset in datasets]
         for role, dataset, expects_labels in (('labeled', labeled, True), ('unlabeled', unlabeled, False)):
             name = getattr(dataset, 'ann_file', type(dataset).__name__)
             if len(dataset) == 0:

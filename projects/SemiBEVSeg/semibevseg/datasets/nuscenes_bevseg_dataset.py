@@ -8,9 +8,9 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 import torch
+from mmdet3d.registry import DATASETS
 from mmengine.dataset import BaseDataset
 from mmengine.logging import print_log
-from mmdet3d.registry import DATASETS
 
 from ..structures import BEV_CLASSES, BEVGrid
 from .bev_palette import BEV_PALETTE
@@ -66,8 +66,8 @@ class NuScenesBEVSegDataset(BaseDataset):
         self._progress_per_slot = torch.full((MAX_LOADER_SLOTS, 3), -1, dtype=torch.int64).share_memory_()
         self.bev_grid = BEVGrid(**(bev_grid or {}))
         self.check_label_files = check_label_files
-        super().__init__(ann_file=ann_file, data_root=data_root,
-                         data_prefix=dict(img='', label='', **(data_prefix or {})), **kwargs)
+        super().__init__(
+            ann_file=ann_file, data_root=data_root, data_prefix=dict(img='', label='', **(data_prefix or {})), **kwargs)
 
     def load_data_list(self) -> List[dict]:
         """Read and validate the info file, then parse every item."""
@@ -134,11 +134,17 @@ class NuScenesBEVSegDataset(BaseDataset):
                                         f'tools/create_data.py')
             with open(stamp_path) as stream:
                 stamp = json.load(stream)
-            expected = dict(label_protocol=metainfo.get('label_protocol'), bev_grid=self.bev_grid.to_dict(),
-                            classes=list(self._metainfo['classes']))
-            found = dict(label_protocol=stamp.get('label_protocol'),
-                         bev_grid={k: float(v) for k, v in stamp.get('bev_grid', {}).items()},
-                         classes=list(stamp.get('classes', ())))
+            expected = dict(
+                label_protocol=metainfo.get('label_protocol'),
+                bev_grid=self.bev_grid.to_dict(),
+                classes=list(self._metainfo['classes']))
+            found = dict(
+                label_protocol=stamp.get('label_protocol'),
+                bev_grid={
+                    k: float(v)
+                    for k, v in stamp.get('bev_grid', {}).items()
+                },
+                classes=list(stamp.get('classes', ())))
             if found != expected:
                 raise ValueError(f'labels in {label_dir} ({stamp_path}: {found}) do not match info file '
                                  f'{self.ann_file} ({expected})')
@@ -166,9 +172,13 @@ class NuScenesBEVSegDataset(BaseDataset):
         slot = rows[0]
         loaded_at, index = int(self._progress_per_slot[slot, 0]), int(self._progress_per_slot[slot, 1])
         info = self.get_data_info(index)
-        return dict(worker=slot - 1 if slot else None, index=index, loaded_at_ns=loaded_at,
-                    sample_data_token=info.get('sample_data_token'), img_path=info.get('img_path'),
-                    ann_file=self.ann_file)
+        return dict(
+            worker=slot - 1 if slot else None,
+            index=index,
+            loaded_at_ns=loaded_at,
+            sample_data_token=info.get('sample_data_token'),
+            img_path=info.get('img_path'),
+            ann_file=self.ann_file)
 
     def prepare_data(self, idx: int) -> Optional[dict]:
         """Run the pipeline on sample ``idx``; with ``skip_unreadable`` an unreadable file yields ``None``."""
@@ -180,7 +190,9 @@ class NuScenesBEVSegDataset(BaseDataset):
             return super().prepare_data(idx)
         except (OSError, ValueError) as error:
             self._skips_per_slot[slot] += 1
-            print_log(f'skipped unreadable sample {idx} of {self.ann_file} ({int(self._skips_per_slot[slot])} '
-                      f'skipped so far by this data worker, {self.num_skipped} by all workers): {error}',
-                      logger='current', level=logging.WARNING)
+            print_log(
+                f'skipped unreadable sample {idx} of {self.ann_file} ({int(self._skips_per_slot[slot])} '
+                f'skipped so far by this data worker, {self.num_skipped} by all workers): {error}',
+                logger='current',
+                level=logging.WARNING)
             return None

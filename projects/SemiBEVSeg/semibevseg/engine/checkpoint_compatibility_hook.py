@@ -12,8 +12,8 @@ from mmengine.hooks import Hook
 from mmengine.model import is_model_wrapper
 
 
-def checkpoint_mismatches(model_state: Mapping[str, torch.Tensor], checkpoint_state: Mapping[str, torch.Tensor]
-                          ) -> Tuple[List[str], List[str]]:
+def checkpoint_mismatches(model_state: Mapping[str, torch.Tensor],
+                          checkpoint_state: Mapping[str, torch.Tensor]) -> Tuple[List[str], List[str]]:
     """Model entries a checkpoint cannot fill.
 
     A model entry is filled by the checkpoint entry of the same name, or of its name without the first
@@ -30,7 +30,8 @@ def checkpoint_mismatches(model_state: Mapping[str, torch.Tensor], checkpoint_st
     """
     shapes: Dict[str, torch.Size] = {
         key[len('module.'):] if key.startswith('module.') else key: torch.as_tensor(value).shape
-        for key, value in checkpoint_state.items()}
+        for key, value in checkpoint_state.items()
+    }
     missing, wrong_shape = [], []
     for key, value in model_state.items():
         candidates = [key] + ([key.split('.', 1)[1]] if '.' in key else [])

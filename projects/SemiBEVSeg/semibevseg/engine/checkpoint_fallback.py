@@ -59,10 +59,11 @@ def checkpoint_candidates(work_dir: str) -> Tuple[List[str], Optional[str]]:
     Returns:
         ``(paths, problem with last_checkpoint itself or None)``.
     """
-    paths = sorted((osp.join(work_dir, name) for name in os.listdir(work_dir) if name.endswith('.pth')
-                    and osp.isfile(osp.join(work_dir, name))),
-                   key=lambda path: (int(_STEP.search(path).group(1)) if _STEP.search(path) else -1,
-                                     osp.getmtime(path)), reverse=True)
+    paths = sorted((osp.join(work_dir, name)
+                    for name in os.listdir(work_dir) if name.endswith('.pth') and osp.isfile(osp.join(work_dir, name))),
+                   key=lambda path: (int(_STEP.search(path).group(1))
+                                     if _STEP.search(path) else -1, osp.getmtime(path)),
+                   reverse=True)
     marker, marker_problem = osp.join(work_dir, LAST_CHECKPOINT_NAME), None
     if osp.isfile(marker):
         with open(marker, errors='replace') as stream:
@@ -106,20 +107,27 @@ def find_resumable_checkpoint(work_dir: str) -> Optional[str]:
         return None
     paths, marker_problem = checkpoint_candidates(work_dir)
     if marker_problem is not None:
-        print_log(f'--resume: {marker_problem}; looking for the newest readable checkpoint', logger='current',
-                  level=logging.WARNING)
+        print_log(
+            f'--resume: {marker_problem}; looking for the newest readable checkpoint',
+            logger='current',
+            level=logging.WARNING)
     problems: List[Tuple[str, str]] = []
     for path in paths:
         problem = checkpoint_problem(path)
         if problem is None:
             if problems:
                 kept = [keep_aside(bad) if _launch_rank() == 0 and osp.exists(bad) else bad for bad, _ in problems]
-                print_log(f'--resume: resuming from {path}, the newest readable checkpoint; the unreadable '
-                          f'one(s) are kept as {kept}', logger='current', level=logging.WARNING)
+                print_log(
+                    f'--resume: resuming from {path}, the newest readable checkpoint; the unreadable '
+                    f'one(s) are kept as {kept}',
+                    logger='current',
+                    level=logging.WARNING)
             return path
         problems.append((path, problem))
-        print_log(f'--resume: checkpoint {path} is unreadable ({problem}); trying an older one', logger='current',
-                  level=logging.WARNING)
+        print_log(
+            f'--resume: checkpoint {path} is unreadable ({problem}); trying an older one',
+            logger='current',
+            level=logging.WARNING)
     if problems:
         raise NoReadableCheckpointError(work_dir, problems)
     return None

@@ -16,7 +16,6 @@ from typing import Any, Callable, List, Tuple, Union
 import numpy as np
 import torch
 from mmengine.logging import HistoryBuffer
-
 from numpy.core import multiarray as numpy_multiarray
 
 

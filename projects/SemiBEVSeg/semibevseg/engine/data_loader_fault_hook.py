@@ -112,6 +112,8 @@ class DataLoaderFaultHook(Hook):
         total = self.skipped_total()
         runner.message_hub.update_scalar('train/skipped_unreadable', total)
         if total > self.logged_total:
-            print_log(f'skip_unreadable: {total} unreadable samples skipped so far (all data workers and ranks)',
-                      logger='current', level=logging.WARNING)
+            print_log(
+                f'skip_unreadable: {total} unreadable samples skipped so far (all data workers and ranks)',
+                logger='current',
+                level=logging.WARNING)
             self.logged_total = total

@@ -1,8 +1,8 @@
 """Mean-Teacher EMA with the reference's warm-up ramp: the early teacher is the running mean of the student."""
 from typing import Optional
 
-from mmdet.engine.hooks import MeanTeacherHook
 from mmdet3d.registry import HOOKS
+from mmdet.engine.hooks import MeanTeacherHook
 from mmengine.model import is_model_wrapper
 from mmengine.runner import Runner
 
@@ -50,7 +50,10 @@ class EMAWarmupMeanTeacherHook(MeanTeacherHook):
             raise ValueError(f'the EMA ramp starts at update 1, got {num_updates}')
         return min(1.0 - 1.0 / (num_updates + 1), self.max_decay)
 
-    def after_train_iter(self, runner: Runner, batch_idx: int, data_batch: Optional[dict] = None,
+    def after_train_iter(self,
+                         runner: Runner,
+                         batch_idx: int,
+                         data_batch: Optional[dict] = None,
                          outputs: Optional[dict] = None) -> None:
         """Update the teacher after every ``interval``-th iteration with the ramp's decay.
 

@@ -15,8 +15,8 @@ from .config_loading import load_config
 def add_launch_arguments(parser: argparse.ArgumentParser, cfg_options_example: str) -> None:
     """The arguments tools/train.py and tools/test.py share: work dir, config overrides, launcher."""
     parser.add_argument('--work-dir', help='directory for logs and checkpoints')
-    parser.add_argument('--cfg-options', nargs='+', action=DictAction,
-                        help=f'override config entries, e.g. {cfg_options_example}')
+    parser.add_argument(
+        '--cfg-options', nargs='+', action=DictAction, help=f'override config entries, e.g. {cfg_options_example}')
     parser.add_argument('--launcher', choices=['none', 'pytorch', 'slurm', 'mpi'], default='none')
     parser.add_argument('--local_rank', '--local-rank', type=int, default=0)
 
@@ -56,6 +56,8 @@ def configure_launch(cfg: Config, config_path: str, launcher: str, work_dir: Opt
             torch_dist.init_process_group(backend='gloo')
         if cfg.get('model_wrapper_cfg') is None:
             # mmengine's default wrapper passes device_ids=[LOCAL_RANK], which DDP refuses for CPU modules.
-            cfg.model_wrapper_cfg = dict(type='MMDistributedDataParallel', broadcast_buffers=False,
-                                         find_unused_parameters=cfg.get('find_unused_parameters', False),
-                                         device_ids=None)
+            cfg.model_wrapper_cfg = dict(
+                type='MMDistributedDataParallel',
+                broadcast_buffers=False,
+                find_unused_parameters=cfg.get('find_unused_parameters', False),
+                device_ids=None)

@@ -82,8 +82,11 @@ class MixedPrecisionOptimWrapper(OptimWrapper):
         **kwargs: ``OptimWrapper`` arguments (``optimizer``, ``clip_grad``, ``accumulative_counts``).
     """
 
-    def __init__(self, dtype: str = 'auto', loss_scale: Union[str, float, dict] = 'dynamic',
-                 device_type: Optional[str] = None, **kwargs) -> None:
+    def __init__(self,
+                 dtype: str = 'auto',
+                 loss_scale: Union[str, float, dict] = 'dynamic',
+                 device_type: Optional[str] = None,
+                 **kwargs) -> None:
         super().__init__(**kwargs)
         self.device_type = device_type or get_device()
         self.cast_dtype, self.precision_reason = resolve_precision(dtype, self.device_type)

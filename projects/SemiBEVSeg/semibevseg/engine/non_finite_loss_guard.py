@@ -14,8 +14,10 @@ class NonFiniteLossError(RuntimeError):
 
 def non_finite_terms(log_vars: Mapping[str, torch.Tensor]) -> List[str]:
     """Names of the loss terms that hold a NaN or an Inf; the total ``loss`` only when no term does."""
-    bad = [name for name, value in log_vars.items()
-           if isinstance(value, torch.Tensor) and not bool(torch.isfinite(value).all())]
+    bad = [
+        name for name, value in log_vars.items()
+        if isinstance(value, torch.Tensor) and not bool(torch.isfinite(value).all())
+    ]
     return [name for name in bad if name != 'loss'] or bad
 
 
@@ -38,8 +40,7 @@ class NonFiniteLossGuardMixin:
 
     non_finite_loss: str = 'stop'
 
-    def train_step(self, data: Union[dict, tuple, list],
-                   optim_wrapper: OptimWrapper) -> Dict[str, torch.Tensor]:
+    def train_step(self, data: Union[dict, tuple, list], optim_wrapper: OptimWrapper) -> Dict[str, torch.Tensor]:
         with optim_wrapper.optim_context(self):
             data = self.data_preprocessor(data, True)
             losses = self._run_forward(data, mode='loss')
@@ -59,7 +60,10 @@ class NonFiniteLossGuardMixin:
         skipped = message_hub.get_info('skipped_non_finite_steps', 0) + 1
         message_hub.update_info('skipped_non_finite_steps', skipped)
         print_log(f'{message}: step skipped ({skipped} so far)', logger='current', level=30)
-        finite = {name: value for name, value in log_vars.items()
-                  if isinstance(value, torch.Tensor) and bool(torch.isfinite(value).all())}
+        finite = {
+            name: value
+            for name, value in log_vars.items()
+            if isinstance(value, torch.Tensor) and bool(torch.isfinite(value).all())
+        }
         finite['skipped_non_finite_steps'] = torch.tensor(float(skipped))
         return finite

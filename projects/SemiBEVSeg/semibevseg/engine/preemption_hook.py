@@ -92,7 +92,7 @@ class PreemptionHook(Hook):
 
     priority = 'LOWEST'  # after the optimizer step, EMA teacher, scheduler and the regular checkpoint
 
-    def __init__(self, signals: Sequence[str] = ('SIGTERM',)) -> None:
+    def __init__(self, signals: Sequence[str] = ('SIGTERM', )) -> None:
         for name in signals:
             if not isinstance(getattr(signal, str(name), None), signal.Signals):
                 raise ValueError(f'PreemptionHook.signals: unknown signal {name!r}')
@@ -141,11 +141,16 @@ class PreemptionHook(Hook):
         checkpoint = self._save(runner, step)
         name = signal.Signals(signum).name
         if self.is_last_train_iter(runner):
-            print_log(f'{name} received at the last iteration: training ends normally', logger='current',
-                      level=logging.WARNING)
+            print_log(
+                f'{name} received at the last iteration: training ends normally',
+                logger='current',
+                level=logging.WARNING)
             return
-        print_log(f'{name}: checkpoint of iteration {step} saved to {checkpoint}; stopping (exit status '
-                  f'{PREEMPTED_EXIT_STATUS}), continue with --resume', logger='current', level=logging.WARNING)
+        print_log(
+            f'{name}: checkpoint of iteration {step} saved to {checkpoint}; stopping (exit status '
+            f'{PREEMPTED_EXIT_STATUS}), continue with --resume',
+            logger='current',
+            level=logging.WARNING)
         raise TrainingPreempted(name, step, checkpoint)
 
     def _save(self, runner, step: int) -> str:
@@ -158,8 +163,12 @@ class PreemptionHook(Hook):
                 checkpoint_hook._save_checkpoint(runner)
             return path
         filename = f'iter_{step}.pth'
-        runner.save_checkpoint(runner.work_dir, filename, meta=dict(epoch=runner.epoch, iter=step), by_epoch=False,
-                               backend_args=dict(backend=ATOMIC_LOCAL_BACKEND))
+        runner.save_checkpoint(
+            runner.work_dir,
+            filename,
+            meta=dict(epoch=runner.epoch, iter=step),
+            by_epoch=False,
+            backend_args=dict(backend=ATOMIC_LOCAL_BACKEND))
         path = osp.join(runner.work_dir, filename)
         if is_main_process():
             write_text_atomic(osp.join(runner.work_dir, LAST_CHECKPOINT_NAME), path, durable=True)

@@ -30,8 +30,10 @@ def apply_sync_bn(cfg: Config, implementation: str, launcher: str, cuda_availabl
     if implementation == 'none':
         return None
     if launcher == 'none':
-        print('--sync-bn: a single process has nothing to synchronise; ignored (use tools/dist_train.sh or '
-              'tools/slurm_train.sh)', file=sys.stderr)
+        print(
+            '--sync-bn: a single process has nothing to synchronise; ignored (use tools/dist_train.sh or '
+            'tools/slurm_train.sh)',
+            file=sys.stderr)
         return None
     if not cuda_available:
         raise ValueError('--sync-bn: SyncBatchNorm needs CUDA; a CPU (gloo) run keeps per-process BatchNorm '

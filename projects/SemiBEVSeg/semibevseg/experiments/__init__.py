@@ -1,7 +1,7 @@
 """Experiments: config derivation, training curves and the Semi-BEVseg protocol (grid, runs, report)."""
 from .config_derivation import evenly_spaced_subset, replace_data_roots, scale_ema_horizon, shorten_schedule
-from .protocol import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS, PROTOCOL_METHODS, RESULT_FILE, RUN_RECORD,
-                       ProtocolError, ProtocolMethod, ProtocolRun, RunOverrides, build_grid, check_world,
+from .protocol import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS, PROTOCOL_METHODS, RESULT_FILE,
+                       RUN_RECORD, ProtocolError, ProtocolMethod, ProtocolRun, RunOverrides, build_grid, check_world,
                        config_fingerprint, execute_run, run_config, run_state)
 from .protocol_report import markdown_report, plot_protocol_curves, summarize, write_protocol_outputs
 from .training_curves import (format_summary, load_scalars, logged_keys, miou_keys, plot_curves, plot_keys,
@@ -9,9 +9,9 @@ from .training_curves import (format_summary, load_scalars, logged_keys, miou_ke
 
 __all__ = [
     'evenly_spaced_subset', 'replace_data_roots', 'scale_ema_horizon', 'shorten_schedule', 'BASELINE_METHOD',
-    'DEFAULT_METHODS', 'DEFAULT_RATIOS', 'DEFAULT_SEEDS', 'PROTOCOL_METHODS', 'RESULT_FILE', 'RUN_RECORD', 'ProtocolError',
-    'ProtocolMethod', 'ProtocolRun', 'RunOverrides', 'build_grid', 'check_world', 'config_fingerprint',
+    'DEFAULT_METHODS', 'DEFAULT_RATIOS', 'DEFAULT_SEEDS', 'PROTOCOL_METHODS', 'RESULT_FILE', 'RUN_RECORD',
+    'ProtocolError', 'ProtocolMethod', 'ProtocolRun', 'RunOverrides', 'build_grid', 'check_world', 'config_fingerprint',
     'execute_run', 'run_config', 'run_state', 'markdown_report', 'plot_protocol_curves', 'summarize',
-    'write_protocol_outputs', 'format_summary', 'load_scalars', 'logged_keys', 'miou_keys', 'plot_curves',
-    'plot_keys', 'scalar_files', 'supervised_loss', 'train_time_summary', 'unlabeled_loss_keys'
+    'write_protocol_outputs', 'format_summary', 'load_scalars', 'logged_keys', 'miou_keys', 'plot_curves', 'plot_keys',
+    'scalar_files', 'supervised_loss', 'train_time_summary', 'unlabeled_loss_keys'
 ]

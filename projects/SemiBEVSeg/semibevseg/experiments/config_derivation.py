@@ -57,9 +57,9 @@ def scale_ema_horizon(hook: dict, factor: float) -> None:
     ``mmdet.MeanTeacherHook``: its constant decay ``1 - momentum``.
     """
     if hook.get('type') == 'EMAWarmupMeanTeacherHook':
-        hook['max_decay'] = hook.get('max_decay', 0.999) ** factor
+        hook['max_decay'] = hook.get('max_decay', 0.999)**factor
     elif hook.get('type') in ('mmdet.MeanTeacherHook', 'MeanTeacherHook'):
-        hook['momentum'] = 1 - (1 - hook.get('momentum', 0.001)) ** factor
+        hook['momentum'] = 1 - (1 - hook.get('momentum', 0.001))**factor
 
 
 def shorten_schedule(cfg: Config, max_iters: int, val_interval: int) -> None:
@@ -107,9 +107,15 @@ def evenly_spaced_subset(dataset_cfg: dict, num_samples: int) -> None:
     dataset_cfg['indices'] = sorted({int(round(i * (total - 1) / max(count - 1, 1))) for i in range(count)})
 
 
-def derive_short_run_config(base: str, data_root: str, max_iters: int, val_interval: int, vis_interval: int = 10,
-                            num_workers: Optional[int] = None, val_samples: Optional[int] = None,
-                            test_samples: Optional[int] = None, cfg_options: Optional[dict] = None) -> Config:
+def derive_short_run_config(base: str,
+                            data_root: str,
+                            max_iters: int,
+                            val_interval: int,
+                            vis_interval: int = 10,
+                            num_workers: Optional[int] = None,
+                            val_samples: Optional[int] = None,
+                            test_samples: Optional[int] = None,
+                            cfg_options: Optional[dict] = None) -> Config:
     """A config file's short run on another world, as the quickstart trains it.
 
     - ``cfg_options`` merged first (dotted keys, as ``--cfg-options``);
@@ -162,8 +168,7 @@ def derive_short_run_config(base: str, data_root: str, max_iters: int, val_inter
         by_epoch=False, interval=val_interval, save_last=True, max_keep_ckpts=1)
     logger = hooks.setdefault('logger', ConfigDict(type='LoggerHook'))
     logger.update(interval=max(1, min(logger.get('interval', 50), val_interval // 2)), log_metric_by_epoch=False)
-    cfg.setdefault('log_processor', ConfigDict(type='LogProcessor')).update(by_epoch=False,
-                                                                            window_size=logger.interval)
+    cfg.setdefault('log_processor', ConfigDict(type='LogProcessor')).update(by_epoch=False, window_size=logger.interval)
     custom_hooks = list(cfg.get('custom_hooks') or [])
     if not any(hook.get('type') == 'BEVSegVisualizationHook' for hook in custom_hooks):
         custom_hooks.append(dict(type='BEVSegVisualizationHook', draw=True, interval=vis_interval))

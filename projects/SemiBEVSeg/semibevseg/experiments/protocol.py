@@ -72,22 +72,27 @@ class ProtocolMethod:
 
 
 # The grid's methods, name -> config; a method is one entry here plus its configs (one per label ratio).
-PROTOCOL_METHODS: Dict[str, ProtocolMethod] = {method.name: method for method in (
-    ProtocolMethod('sup-only', 'sup-only_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
-                   'PON on the labeled subset only'),
-    ProtocolMethod('sup-only-cr', 'sup-only-cr_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
-                   'sup-only + conjoint rotation on the labeled images'),
-    ProtocolMethod('mean-teacher', 'mean-teacher_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
-                   'Mean Teacher: L_sc under the flip, no L_fc, no CR', 'teacher', 'teacher/mIoU'),
-    ProtocolMethod('semibevseg', 'semibevseg_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
-                   'Semi-BEVseg: L_sc + L_fc under the flip + conjoint rotation', 'teacher', 'teacher/mIoU'),
-    ProtocolMethod('semibevseg-normalised',
-                   'semibevseg-normalised_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
-                   'Semi-BEVseg, consistency relative to the supervised loss (beyond the paper)', 'teacher',
-                   'teacher/mIoU'),
-    ProtocolMethod('sup-only-float32', 'sup-only-float32_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
-                   'sup-only in float32 (accuracy parity of the bfloat16 default)', in_default_grid=False),
-)}
+PROTOCOL_METHODS: Dict[str, ProtocolMethod] = {
+    method.name: method
+    for method in (
+        ProtocolMethod('sup-only', 'sup-only_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
+                       'PON on the labeled subset only'),
+        ProtocolMethod('sup-only-cr', 'sup-only-cr_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
+                       'sup-only + conjoint rotation on the labeled images'),
+        ProtocolMethod('mean-teacher', 'mean-teacher_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
+                       'Mean Teacher: L_sc under the flip, no L_fc, no CR', 'teacher', 'teacher/mIoU'),
+        ProtocolMethod('semibevseg', 'semibevseg_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
+                       'Semi-BEVseg: L_sc + L_fc under the flip + conjoint rotation', 'teacher', 'teacher/mIoU'),
+        ProtocolMethod(
+            'semibevseg-normalised', 'semibevseg-normalised_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
+            'Semi-BEVseg, consistency relative to the supervised loss (beyond the paper)', 'teacher', 'teacher/mIoU'),
+        ProtocolMethod(
+            'sup-only-float32',
+            'sup-only-float32_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
+            'sup-only in float32 (accuracy parity of the bfloat16 default)',
+            in_default_grid=False),
+    )
+}
 DEFAULT_METHODS = [name for name, method in PROTOCOL_METHODS.items() if method.in_default_grid]
 
 
@@ -130,8 +135,11 @@ class RunOverrides:
     test_samples: Optional[int] = None
 
 
-def build_grid(methods: Sequence[str], ratios: Sequence[float], seeds: Sequence[int],
-               config_root: str, known: Dict[str, ProtocolMethod] = None) -> List[ProtocolRun]:
+def build_grid(methods: Sequence[str],
+               ratios: Sequence[float],
+               seeds: Sequence[int],
+               config_root: str,
+               known: Dict[str, ProtocolMethod] = None) -> List[ProtocolRun]:
     """The runs of the grid, method-major (all seeds and ratios of a method together), after checking it.
 
     Raises:
@@ -182,8 +190,8 @@ def check_world(data_root: str, ratios: Sequence[float]) -> Dict[str, int]:
         name = f'semibevseg_infos_{split}.json'
         path = osp.join(data_root, name)
         if not osp.isfile(path):
-            hint = (' (the world has no test scenes: generate it with --test-scenes)' if split == 'test'
-                    and osp.isfile(osp.join(data_root, 'semibevseg_infos_train.json')) else '')
+            hint = (' (the world has no test scenes: generate it with --test-scenes)'
+                    if split == 'test' and osp.isfile(osp.join(data_root, 'semibevseg_infos_train.json')) else '')
             raise ProtocolError(f'world {data_root!r} has no {name}{hint}; convert it with tools/create_data.py '
                                 f'nuscenes --root-path {data_root} --out-dir {data_root}')
         counts[name] = len(load_info_file(path)['data_list'])
@@ -267,7 +275,8 @@ def config_fingerprint(cfg: Config) -> str:
     """
     from mmengine.runner import Runner
     runner_arguments = set(inspect.signature(Runner.__init__).parameters) - {
-        'self', 'cfg', 'work_dir', 'experiment_name', 'resume', 'load_from', 'launcher'}
+        'self', 'cfg', 'work_dir', 'experiment_name', 'resume', 'load_from', 'launcher'
+    }
     # Read by the Runner from the config itself rather than passed as arguments.
     runner_arguments |= {'custom_imports', 'model_wrapper_cfg', 'find_unused_parameters'}
     content = {key: value for key, value in cfg.to_dict().items() if key in runner_arguments}
@@ -288,8 +297,10 @@ def best_checkpoint(work_dir: str, validation: List[dict], key: str) -> Optional
     Ties go to the later iteration.
     """
     scores = {point['iter']: point.get(key) for point in validation}
-    paths = [path for path in glob.glob(osp.join(work_dir, 'best_*_iter_*.pth'))
-             if scores.get(_checkpoint_iter(path)) is not None]
+    paths = [
+        path for path in glob.glob(osp.join(work_dir, 'best_*_iter_*.pth'))
+        if scores.get(_checkpoint_iter(path)) is not None
+    ]
     return max(paths, key=lambda path: (scores[_checkpoint_iter(path)], _checkpoint_iter(path))) if paths else None
 
 
@@ -336,7 +347,8 @@ def _release(runner) -> None:
     gc.collect()
 
 
-def evaluate_checkpoint(cfg: Config, checkpoint: str, work_dir: str, experiment_name: str) -> Dict[str, Optional[float]]:
+def evaluate_checkpoint(cfg: Config, checkpoint: str, work_dir: str,
+                        experiment_name: str) -> Dict[str, Optional[float]]:
     """Metrics of ``checkpoint`` on the config's test split (NaN -> ``None``)."""
     test_cfg = copy.deepcopy(cfg)
     test_cfg.work_dir, test_cfg.load_from, test_cfg.resume = work_dir, checkpoint, False
@@ -355,14 +367,21 @@ def _finite_or_none(value) -> Optional[float]:
 def curves(work_dir: str, method: ProtocolMethod) -> Dict[str, list]:
     """Validation curve (every mIoU key, the selecting one first) and supervised-loss curve of a run."""
     train, val = load_scalars(work_dir)
-    keys = [method.val_metric] + sorted({key for record in val for key in record
-                                         if key.endswith('mIoU') and key != method.val_metric and '_' not in key})
-    validation = [dict(iter=record['iter'], **{key: _finite_or_none(record[key]) for key in keys if key in record})
-                  for record in val if method.val_metric in record]
+    keys = [method.val_metric] + sorted({
+        key
+        for record in val
+        for key in record if key.endswith('mIoU') and key != method.val_metric and '_' not in key
+    })
+    validation = [
+        dict(iter=record['iter'], **{key: _finite_or_none(record[key])
+                                     for key in keys if key in record}) for record in val if method.val_metric in record
+    ]
     loss = [dict(iter=record['iter'], supervised_loss=_finite_or_none(supervised_loss(record))) for record in train]
     time_per_iter = sorted(record['time'] for record in train if 'time' in record)
-    return dict(validation=validation, supervised_loss=loss,
-                seconds_per_iter=time_per_iter[len(time_per_iter) // 2] if time_per_iter else None)
+    return dict(
+        validation=validation,
+        supervised_loss=loss,
+        seconds_per_iter=time_per_iter[len(time_per_iter) // 2] if time_per_iter else None)
 
 
 def execute_run(run: ProtocolRun, cfg: Config, log: Callable[[str], None] = print) -> dict:
@@ -383,8 +402,16 @@ def execute_run(run: ProtocolRun, cfg: Config, log: Callable[[str], None] = prin
     config_path = run.method.config_path(run.ratio, '')
     record_path = osp.join(work_dir, RUN_RECORD)
     if not osp.isfile(record_path):
-        write_json_atomic(record_path, dict(run=run.name, method=run.method.name, ratio=run.ratio, seed=run.seed,
-                                            config=config_path.lstrip('/'), fingerprint=fingerprint), indent=2)
+        write_json_atomic(
+            record_path,
+            dict(
+                run=run.name,
+                method=run.method.name,
+                ratio=run.ratio,
+                seed=run.seed,
+                config=config_path.lstrip('/'),
+                fingerprint=fingerprint),
+            indent=2)
         cfg.dump(osp.join(work_dir, 'protocol_config.py'))
     started = time.perf_counter()
     if state == 'trained':
@@ -393,10 +420,12 @@ def execute_run(run: ProtocolRun, cfg: Config, log: Callable[[str], None] = prin
         train_cfg = copy.deepcopy(cfg)
         train_cfg.resume, train_cfg.load_from = state == 'partial', None
         train_cfg.experiment_name = f'{run.name}-train'
-        log(f'{run.name}: ' + {'partial': 'resuming from its last checkpoint',
-                               'started': 'stopped before its first checkpoint: training from iteration 0',
-                               'new': 'training'}[state]
-            + f' ({cfg.train_cfg.max_iters} iterations, work dir {work_dir})')
+        log(
+            f'{run.name}: ' + {
+                'partial': 'resuming from its last checkpoint',
+                'started': 'stopped before its first checkpoint: training from iteration 0',
+                'new': 'training'
+            }[state] + f' ({cfg.train_cfg.max_iters} iterations, work dir {work_dir})')
         runner = _build_runner(train_cfg)
         runner.train()
         _release(runner)
@@ -417,15 +446,26 @@ def execute_run(run: ProtocolRun, cfg: Config, log: Callable[[str], None] = prin
     best_val = None
     if best:
         best_iter = _checkpoint_iter(best)
-        best_val = next((point.get(run.method.val_metric) for point in run_curves['validation']
-                         if point['iter'] == best_iter), None)
+        best_val = next((point.get(run.method.val_metric)
+                         for point in run_curves['validation'] if point['iter'] == best_iter), None)
     result = dict(
-        run=run.name, method=run.method.name, ratio=run.ratio, seed=run.seed, evaluated=run.method.evaluated,
-        config=config_path.lstrip('/'), fingerprint=fingerprint, max_iters=cfg.train_cfg.max_iters,
+        run=run.name,
+        method=run.method.name,
+        ratio=run.ratio,
+        seed=run.seed,
+        evaluated=run.method.evaluated,
+        config=config_path.lstrip('/'),
+        fingerprint=fingerprint,
+        max_iters=cfg.train_cfg.max_iters,
         final=dict(checkpoint=final, iter=cfg.train_cfg.max_iters, test=final_metrics),
-        best_val=dict(checkpoint=best, iter=_checkpoint_iter(best) if best else None, selected_on=run.method.val_metric,
-                      val_score=best_val, test=best_metrics),
-        curves=run_curves, resumed=state in ('partial', 'trained'),
+        best_val=dict(
+            checkpoint=best,
+            iter=_checkpoint_iter(best) if best else None,
+            selected_on=run.method.val_metric,
+            val_score=best_val,
+            test=best_metrics),
+        curves=run_curves,
+        resumed=state in ('partial', 'trained'),
         seconds=dict(train_this_session=train_seconds, test=time.perf_counter() - test_started))
     write_json_atomic(result_path, result, indent=2)
     log(f'{run.name}: test mIoU {_percent(final_metrics.get("mIoU"))} (final checkpoint), '

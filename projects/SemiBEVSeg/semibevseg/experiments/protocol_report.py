@@ -23,8 +23,8 @@ def _mean_std(values: Sequence[Optional[float]]) -> Dict[str, Optional[float]]:
     present = [value for value in values if value is not None and not math.isnan(value)]
     if not present:
         return dict(mean=None, std=None, n=0)
-    return dict(mean=statistics.fmean(present), std=statistics.stdev(present) if len(present) > 1 else 0.0,
-                n=len(present))
+    return dict(
+        mean=statistics.fmean(present), std=statistics.stdev(present) if len(present) > 1 else 0.0, n=len(present))
 
 
 def _metric(result: dict, checkpoint: str, key: str) -> Optional[float]:
@@ -59,11 +59,18 @@ def summarize(results: List[dict], class_names: Sequence[str], baseline: str) ->
                 continue
             seeds = sorted(runs)
             per_seed = {str(seed): _metric(runs[seed], 'final', 'mIoU') for seed in seeds}
-            cell = dict(method=method, ratio=ratio, seeds=seeds, evaluated=runs[seeds[0]].get('evaluated'),
-                        mIoU=_mean_std(list(per_seed.values())), per_seed=per_seed,
-                        best_val_mIoU=_mean_std([_metric(runs[seed], 'best_val', 'mIoU') for seed in seeds]),
-                        IoU={name: _mean_std([_metric(runs[seed], 'final', f'IoU_{name}') for seed in seeds])
-                             for name in class_names})
+            cell = dict(
+                method=method,
+                ratio=ratio,
+                seeds=seeds,
+                evaluated=runs[seeds[0]].get('evaluated'),
+                mIoU=_mean_std(list(per_seed.values())),
+                per_seed=per_seed,
+                best_val_mIoU=_mean_std([_metric(runs[seed], 'best_val', 'mIoU') for seed in seeds]),
+                IoU={
+                    name: _mean_std([_metric(runs[seed], 'final', f'IoU_{name}') for seed in seeds])
+                    for name in class_names
+                })
             base = by_cell.get((baseline, ratio))
             if method != baseline and base:
                 differences = {}
@@ -71,8 +78,8 @@ def summarize(results: List[dict], class_names: Sequence[str], baseline: str) ->
                     ours, theirs = per_seed[str(seed)], _metric(base.get(seed) or {}, 'final', 'mIoU')
                     if seed in base and ours is not None and theirs is not None:
                         differences[str(seed)] = ours - theirs
-                cell['paired_difference'] = dict(baseline=baseline, per_seed=differences,
-                                                 **_mean_std(list(differences.values())))
+                cell['paired_difference'] = dict(
+                    baseline=baseline, per_seed=differences, **_mean_std(list(differences.values())))
             cells.append(cell)
     return dict(cells=cells, methods=methods, ratios=ratios, baseline=baseline)
 
@@ -93,16 +100,22 @@ def markdown_report(summary: Dict, class_names: Sequence[str], title: str, notes
     ratios = summary['ratios']
     cells = {(cell['method'], cell['ratio']): cell for cell in summary['cells']}
     header = '| method | evaluated | ' + ' | '.join(f'{100 * r:g} % labels' for r in ratios) + ' |'
-    lines += ['## Test mIoU (%), final checkpoint, mean ± std over seeds', '', header,
-              '| :--- | :--- |' + ' ---: |' * len(ratios)]
+    lines += [
+        '## Test mIoU (%), final checkpoint, mean ± std over seeds', '', header,
+        '| :--- | :--- |' + ' ---: |' * len(ratios)
+    ]
     for method in summary['methods']:
-        row = [_pct(cells[(method, r)]['mIoU']) + f' (n={cells[(method, r)]["mIoU"]["n"]})'
-               if (method, r) in cells else '-' for r in ratios]
+        row = [
+            _pct(cells[(method, r)]['mIoU']) + f' (n={cells[(method, r)]["mIoU"]["n"]})' if
+            (method, r) in cells else '-' for r in ratios
+        ]
         evaluated = next((cells[(method, r)]['evaluated'] for r in ratios if (method, r) in cells), '-')
         lines.append(f'| {method} | {evaluated} | ' + ' | '.join(row) + ' |')
-    lines += ['', f'## Paired per-seed difference to {summary["baseline"]} (test mIoU, points)', '',
-              '| method | ' + ' | '.join(f'{100 * r:g} %: mean ± std | per seed' for r in ratios) + ' |',
-              '| :--- |' + ' ---: | :--- |' * len(ratios)]
+    lines += [
+        '', f'## Paired per-seed difference to {summary["baseline"]} (test mIoU, points)', '',
+        '| method | ' + ' | '.join(f'{100 * r:g} %: mean ± std | per seed' for r in ratios) + ' |',
+        '| :--- |' + ' ---: | :--- |' * len(ratios)
+    ]
     for method in summary['methods']:
         if method == summary['baseline']:
             continue
@@ -112,18 +125,24 @@ def markdown_report(summary: Dict, class_names: Sequence[str], title: str, notes
             if not difference:
                 row += ['-', '-']
                 continue
-            row += [_pct(difference, signed=True),
-                    ', '.join(f'{seed}: {100 * value:+.2f}' for seed, value in difference['per_seed'].items())]
+            row += [
+                _pct(difference, signed=True),
+                ', '.join(f'{seed}: {100 * value:+.2f}' for seed, value in difference['per_seed'].items())
+            ]
         lines.append(f'| {method} | ' + ' | '.join(row) + ' |')
-    lines += ['', '## Best-on-validation checkpoint, test mIoU (%)', '',
-              '| method | ' + ' | '.join(f'{100 * r:g} %' for r in ratios) + ' |', '| :--- |' + ' ---: |' * len(ratios)]
+    lines += [
+        '', '## Best-on-validation checkpoint, test mIoU (%)', '',
+        '| method | ' + ' | '.join(f'{100 * r:g} %' for r in ratios) + ' |', '| :--- |' + ' ---: |' * len(ratios)
+    ]
     for method in summary['methods']:
-        lines.append(f'| {method} | ' + ' | '.join(_pct(cells[(method, r)]['best_val_mIoU']) if (method, r) in cells
-                                                 else '-' for r in ratios) + ' |')
+        lines.append(f'| {method} | ' + ' | '.join(
+            _pct(cells[(method, r)]['best_val_mIoU']) if (method, r) in cells else '-' for r in ratios) + ' |')
     for ratio in ratios:
         methods = [m for m in summary['methods'] if (m, ratio) in cells]
-        lines += ['', f'## Per-class test IoU (%) at {100 * ratio:g} % labels, mean ± std over seeds', '',
-                  '| class | ' + ' | '.join(methods) + ' |', '| :--- |' + ' ---: |' * len(methods)]
+        lines += [
+            '', f'## Per-class test IoU (%) at {100 * ratio:g} % labels, mean ± std over seeds', '',
+            '| class | ' + ' | '.join(methods) + ' |', '| :--- |' + ' ---: |' * len(methods)
+        ]
         for name in class_names:
             lines.append(f'| {name} | ' + ' | '.join(_pct(cells[(m, ratio)]['IoU'][name]) for m in methods) + ' |')
         lines.append('| **mIoU** | ' + ' | '.join(_pct(cells[(m, ratio)]['mIoU']) for m in methods) + ' |')
@@ -167,8 +186,8 @@ def plot_protocol_curves(results: List[dict], out_dir: str) -> List[str]:
     return paths
 
 
-def write_protocol_outputs(results: List[dict], out_dir: str, class_names: Sequence[str], baseline: str,
-                           protocol: Dict, title: str) -> Dict[str, object]:
+def write_protocol_outputs(results: List[dict], out_dir: str, class_names: Sequence[str], baseline: str, protocol: Dict,
+                           title: str) -> Dict[str, object]:
     """Write ``results.json`` (every run + the summary), ``results.md`` and the curves into ``out_dir``.
 
     Args:
@@ -183,9 +202,10 @@ def write_protocol_outputs(results: List[dict], out_dir: str, class_names: Seque
         Paths written: ``json``, ``markdown``, ``plots``.
     """
     summary = summarize(results, class_names, baseline)
-    notes = [f'{len(results)} runs; numbers on the test scenes, which nothing is selected on; the best checkpoint '
-             'is selected on the validation scenes.',
-             f'Command: `{protocol.get("command", "")}`']
+    notes = [
+        f'{len(results)} runs; numbers on the test scenes, which nothing is selected on; the best checkpoint '
+        'is selected on the validation scenes.', f'Command: `{protocol.get("command", "")}`'
+    ]
     json_path, md_path = osp.join(out_dir, 'results.json'), osp.join(out_dir, 'results.md')
     plots = plot_protocol_curves(results, out_dir)
     write_json_atomic(json_path, dict(protocol=protocol, summary=summary, runs=results), indent=2)

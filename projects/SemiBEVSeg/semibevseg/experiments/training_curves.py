@@ -63,8 +63,10 @@ def load_scalars(work_dir: str) -> Tuple[Records, Records]:
                     step = record.get('step', 0)
                     val.append(dict(record, iter=step if step >= last_iter and step > 0 else last_iter))
     # A resumed run repeats iterations: keep the newest record of each.
-    return ([r for _, r in sorted({r['iter']: r for r in train}.items())],
-            [r for _, r in sorted({r['iter']: r for r in val}.items())])
+    return ([r
+             for _, r in sorted({r['iter']: r
+                                 for r in train}.items())], [r for _, r in sorted({r['iter']: r
+                                                                                   for r in val}.items())])
 
 
 def _supervised_network(key: str) -> str:
@@ -90,14 +92,20 @@ def supervised_loss(record: dict) -> float:
 def unlabeled_loss_keys(records: Records) -> List[str]:
     """Loss keys of the unlabeled terms: every ``loss_*`` of a semi-supervised record (one with ``sup_*``
     terms): consistency, cross pseudo-supervision, strong views, feature perturbation."""
-    return sorted({key for record in records if any(_supervised_network(k) for k in record)
-                   for key in record if key.startswith('loss_')})
+    return sorted({
+        key
+        for record in records if any(_supervised_network(k) for k in record) for key in record
+        if key.startswith('loss_')
+    })
 
 
 def miou_keys(records: Records) -> List[str]:
     """Overall mIoU keys (``mIoU``, ``teacher/mIoU``, ``student/mIoU``), no depth-range breakdowns."""
-    return sorted({key for record in records for key in record
-                   if key == 'mIoU' or (key.endswith('/mIoU') and key.count('_') == 0)})
+    return sorted({
+        key
+        for record in records
+        for key in record if key == 'mIoU' or (key.endswith('/mIoU') and key.count('_') == 0)
+    })
 
 
 def plot_curves(runs: Dict[str, Tuple[Records, Records]], out: str, title: str = None) -> List[str]:
@@ -130,8 +138,11 @@ def plot_curves(runs: Dict[str, Tuple[Records, Records]], out: str, title: str =
             points = [(r['iter'], 100 * r[key]) for r in val if key in r and not math.isnan(r[key])]
             if points:
                 branch = key.split('/')[0] if '/' in key else None
-                axes[-1].plot(*zip(*points), marker='o', linestyle='-' if branch != 'student' else '--',
-                              label=f'{name} ({branch})' if branch else name)
+                axes[-1].plot(
+                    *zip(*points),
+                    marker='o',
+                    linestyle='-' if branch != 'student' else '--',
+                    label=f'{name} ({branch})' if branch else name)
                 plotted.append(f'{name}: {key}')
     axes[0].set_title('supervised loss (labeled batch)')
     axes[-1].set_title('validation mIoU (%)')
@@ -160,8 +171,7 @@ def logged_keys(runs: Dict[str, Tuple[Records, Records]]) -> List[str]:
     return sorted(keys - {'iter', 'step'})
 
 
-def plot_keys(runs: Dict[str, Tuple[Records, Records]], keys: Sequence[str], out: str,
-              title: str = None) -> List[str]:
+def plot_keys(runs: Dict[str, Tuple[Records, Records]], keys: Sequence[str], out: str, title: str = None) -> List[str]:
     """One subplot per key, one line per run, against iteration; the PNG is written atomically.
 
     Returns:
@@ -219,12 +229,16 @@ def train_time_summary(train: Records) -> Dict[str, float]:
     slowest, fastest = max(steady, key=lambda r: r['time']), min(steady, key=lambda r: r['time'])
     data = [r['data_time'] for r in steady if isinstance(r.get('data_time'), (int, float))]
     last_iter = int(timed[-1]['iter'])
-    return dict(last_iter=last_iter, mean_s_per_iter=mean,
-                std_s_per_iter=math.sqrt(sum((t - mean) ** 2 for t in times) / len(times)),
-                slowest_s_per_iter=slowest['time'], slowest_iter=int(slowest['iter']),
-                fastest_s_per_iter=fastest['time'], fastest_iter=int(fastest['iter']),
-                mean_data_s_per_iter=sum(data) / len(data) if data else float('nan'),
-                estimated_hours=mean * last_iter / 3600.0)
+    return dict(
+        last_iter=last_iter,
+        mean_s_per_iter=mean,
+        std_s_per_iter=math.sqrt(sum((t - mean)**2 for t in times) / len(times)),
+        slowest_s_per_iter=slowest['time'],
+        slowest_iter=int(slowest['iter']),
+        fastest_s_per_iter=fastest['time'],
+        fastest_iter=int(fastest['iter']),
+        mean_data_s_per_iter=sum(data) / len(data) if data else float('nan'),
+        estimated_hours=mean * last_iter / 3600.0)
 
 
 def format_summary(name: str, summary: Dict[str, float]) -> str:

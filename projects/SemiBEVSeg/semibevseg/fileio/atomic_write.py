@@ -39,7 +39,11 @@ class DiskFullError(OSError):
             disk filled are known.
     """
 
-    def __init__(self, path: str, needed: int, free: Optional[int], code: int = errno.ENOSPC,
+    def __init__(self,
+                 path: str,
+                 needed: int,
+                 free: Optional[int],
+                 code: int = errno.ENOSPC,
                  needed_is_lower_bound: bool = False) -> None:
         super().__init__(code, os.strerror(code), path)
         self.path, self.needed, self.free = path, needed, free
@@ -120,8 +124,8 @@ def open_atomic(path: str, durable: bool = False, size: Optional[int] = None) ->
             os.remove(tmp_path)
         if isinstance(error, OSError) and not isinstance(error, DiskFullError) and error.errno in DISK_FULL_ERRNOS:
             needed = stream.requested if size is None else size
-            raise DiskFullError(path, needed, free_bytes(directory), error.errno,
-                                needed_is_lower_bound=size is None) from error
+            raise DiskFullError(
+                path, needed, free_bytes(directory), error.errno, needed_is_lower_bound=size is None) from error
         raise
     if durable and hasattr(os, 'O_DIRECTORY'):
         directory_fd = os.open(directory, os.O_RDONLY | os.O_DIRECTORY)

@@ -35,9 +35,8 @@ class BEVGrid:
         for name, low, high in (('x', self.x_min, self.x_max), ('z', self.z_min, self.z_max)):
             cells = (high - low) / self.resolution
             if high <= low or abs(cells - round(cells)) > 1e-6:
-                raise ValueError(
-                    f'BEVGrid {name} extent [{low}, {high}] must be increasing and a whole number '
-                    f'of {self.resolution} m cells')
+                raise ValueError(f'BEVGrid {name} extent [{low}, {high}] must be increasing and a whole number '
+                                 f'of {self.resolution} m cells')
 
     @property
     def num_rows(self) -> int:
@@ -71,12 +70,12 @@ class BEVGrid:
         z, x = np.meshgrid(self.z_centres(), self.x_centres(), indexing='ij')
         return x, z
 
-    def cell_centres_tensor(self, device: torch.device = torch.device('cpu'),
+    def cell_centres_tensor(self,
+                            device: torch.device = torch.device('cpu'),
                             dtype: torch.dtype = torch.float32) -> Tuple[torch.Tensor, torch.Tensor]:
         """:meth:`cell_centres` as tensors, each ``Z x X``."""
         x, z = self.cell_centres()
-        return (torch.as_tensor(x, device=device, dtype=dtype),
-                torch.as_tensor(z, device=device, dtype=dtype))
+        return (torch.as_tensor(x, device=device, dtype=dtype), torch.as_tensor(z, device=device, dtype=dtype))
 
     def metric_to_cell(self, x: np.ndarray, z: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """Continuous cell coordinates ``(col, row)`` of metric points; a centre maps to ``j + 0.5``."""
@@ -88,14 +87,11 @@ class BEVGrid:
 
     def bev_to_camera_affine(self) -> np.ndarray:
         """3 x 3 affine mapping homogeneous cell coordinates ``(col, row, 1)`` to camera ``(x, z, 1)``."""
-        return np.array([[self.resolution, 0.0, self.x_min],
-                         [0.0, self.resolution, self.z_min],
-                         [0.0, 0.0, 1.0]])
+        return np.array([[self.resolution, 0.0, self.x_min], [0.0, self.resolution, self.z_min], [0.0, 0.0, 1.0]])
 
     def to_dict(self) -> dict:
         """Plain-data form for info files and configs."""
-        return dict(x_min=self.x_min, x_max=self.x_max, z_min=self.z_min, z_max=self.z_max,
-                    resolution=self.resolution)
+        return dict(x_min=self.x_min, x_max=self.x_max, z_min=self.z_min, z_max=self.z_max, resolution=self.resolution)
 
 
 def flip_bev(bev: torch.Tensor) -> torch.Tensor:
@@ -107,4 +103,4 @@ def flip_bev(bev: torch.Tensor) -> torch.Tensor:
     Returns:
         Tensor of the same shape with columns reversed.
     """
-    return torch.flip(bev, dims=(-1,))
+    return torch.flip(bev, dims=(-1, ))

@@ -3,18 +3,17 @@ from typing import Tuple
 
 import numpy as np
 
-BEV_CLASSES: Tuple[str, ...] = (
-    'drivable_area', 'ped_crossing', 'walkway', 'carpark_area', 'car', 'truck', 'bus', 'trailer',
-    'construction_vehicle', 'pedestrian', 'motorcycle', 'bicycle', 'traffic_cone', 'barrier')
+BEV_CLASSES: Tuple[str,
+                   ...] = ('drivable_area', 'ped_crossing', 'walkway', 'carpark_area', 'car', 'truck', 'bus', 'trailer',
+                           'construction_vehicle', 'pedestrian', 'motorcycle', 'bicycle', 'traffic_cone', 'barrier')
 NUM_BEV_CLASSES = len(BEV_CLASSES)
 MAP_LAYERS: Tuple[str, ...] = BEV_CLASSES[:4]
 BOX_CLASSES: Tuple[str, ...] = BEV_CLASSES[4:]
 INVALID_BIT = 14
 
 # nuScenes positive rate per class (PON), used to initialise the classifier bias.
-BEV_CLASS_PRIORS: Tuple[float, ...] = (
-    0.44679, 0.02407, 0.14491, 0.02994, 0.02086, 0.00477, 0.00156, 0.00189, 0.00084, 0.00119, 0.00019,
-    0.00012, 0.00031, 0.00176)
+BEV_CLASS_PRIORS: Tuple[float, ...] = (0.44679, 0.02407, 0.14491, 0.02994, 0.02086, 0.00477, 0.00156, 0.00189, 0.00084,
+                                       0.00119, 0.00019, 0.00012, 0.00031, 0.00176)
 
 
 def encode_bev_label(labels: np.ndarray, invalid: np.ndarray) -> np.ndarray:

@@ -51,8 +51,7 @@ def bev_rotation_sources(x: ArrayLike, z: ArrayLike, matrices: ArrayLike) -> Tup
         ``(x_source, z_source)``, each ``Z x X`` (one matrix) or ``B x Z x X``.
     """
     entries = matrices[..., None, None, :, :]  # broadcast each entry over the Z x X cells
-    return (entries[..., 0, 0] * x + entries[..., 1, 0] * z,
-            entries[..., 0, 1] * x + entries[..., 1, 1] * z)
+    return (entries[..., 0, 0] * x + entries[..., 1, 0] * z, entries[..., 0, 1] * x + entries[..., 1, 1] * z)
 
 
 def rotate_bev_label(labels: np.ndarray, valid: np.ndarray, alpha: float,
@@ -83,7 +82,9 @@ def rotate_bev_label(labels: np.ndarray, valid: np.ndarray, alpha: float,
     return rotated_labels & inside[None], rotated_valid & inside
 
 
-def warp_bev_maps(bev: torch.Tensor, matrices: torch.Tensor, grid: BEVGrid,
+def warp_bev_maps(bev: torch.Tensor,
+                  matrices: torch.Tensor,
+                  grid: BEVGrid,
                   mode: str = 'bilinear') -> Tuple[torch.Tensor, torch.Tensor]:
     """Resample ``B x C x Z x X`` maps into the frame each sample's ``A`` takes the original one to.
 

@@ -78,8 +78,11 @@ def project_to_image(K: ArrayLike, points: ArrayLike, min_depth: Optional[float]
     return torch.stack([u, v], dim=-1) if isinstance(u, torch.Tensor) else np.stack([u, v], axis=-1)
 
 
-def field_of_view_mask(K: ArrayLike, points: ArrayLike, width: Union[float, ArrayLike],
-                       height: Optional[Union[float, ArrayLike]] = None, min_depth: float = 0.0,
+def field_of_view_mask(K: ArrayLike,
+                       points: ArrayLike,
+                       width: Union[float, ArrayLike],
+                       height: Optional[Union[float, ArrayLike]] = None,
+                       min_depth: float = 0.0,
                        right_open: bool = False) -> ArrayLike:
     """Whether camera-frame points lie ahead of the camera and project inside the image.
 

@@ -26,8 +26,11 @@ def _as_numpy(array) -> np.ndarray:
     return np.asarray(array)
 
 
-def colorize_bev(labels, valid=None, palette: Sequence[Colour] = BEV_PALETTE,
-                 empty_colour: Colour = EMPTY_COLOUR, invalid_colour: Colour = INVALID_COLOUR) -> np.ndarray:
+def colorize_bev(labels,
+                 valid=None,
+                 palette: Sequence[Colour] = BEV_PALETTE,
+                 empty_colour: Colour = EMPTY_COLOUR,
+                 invalid_colour: Colour = INVALID_COLOUR) -> np.ndarray:
     """Paint a multi-label BEV map in the project palette, in grid orientation.
 
     Classes are painted in channel order, so objects (channels 4-13) lie over the map layers (0-3) they
@@ -70,16 +73,25 @@ def _figure_to_rgb(figure: Figure) -> np.ndarray:
 
 
 def _add_palette_legend(figure: Figure, class_names: Sequence[str], palette: Sequence[Colour]) -> None:
-    legend = [Patch(facecolor=np.asarray(colour) / 255, edgecolor='none', label=name)
-              for name, colour in zip(class_names, palette)]
+    legend = [
+        Patch(facecolor=np.asarray(colour) / 255, edgecolor='none', label=name)
+        for name, colour in zip(class_names, palette)
+    ]
     legend.append(Patch(facecolor=np.asarray(INVALID_COLOUR) / 255, label='invalid'))
     figure.legend(handles=legend, loc='lower center', ncol=8, fontsize=7, frameon=False)
 
 
-def draw_bev_panel(image: Optional[np.ndarray], pred_labels, pred_probs=None, gt_labels=None, gt_valid=None,
-                   pred_valid=None, class_names: Sequence[str] = BEV_CLASSES,
-                   palette: Sequence[Colour] = BEV_PALETTE, title: Optional[str] = None,
-                   dpi: int = 80, show_valid: bool = False) -> np.ndarray:
+def draw_bev_panel(image: Optional[np.ndarray],
+                   pred_labels,
+                   pred_probs=None,
+                   gt_labels=None,
+                   gt_valid=None,
+                   pred_valid=None,
+                   class_names: Sequence[str] = BEV_CLASSES,
+                   palette: Sequence[Colour] = BEV_PALETTE,
+                   title: Optional[str] = None,
+                   dpi: int = 80,
+                   show_valid: bool = False) -> np.ndarray:
     """One picture of a sample: camera image, ground truth, prediction and per-class probability.
 
     Top row: the camera image, the ground truth (when given) and the prediction, both in the project
@@ -121,9 +133,16 @@ def draw_bev_panel(image: Optional[np.ndarray], pred_labels, pred_probs=None, gt
     prob_rows = 0 if pred_probs is None else int(np.ceil(num_classes / prob_cols))
     height = 3.4 + 2.1 * prob_rows + 0.6
     figure = Figure(figsize=(2.0 * prob_cols, height), dpi=dpi)
-    grid = figure.add_gridspec(1 + prob_rows, prob_cols, height_ratios=[3.0] + [2.0] * prob_rows,
-                               left=0.02, right=0.98, bottom=0.6 / height, top=1 - (0.75 if title else 0.3) / height,
-                               wspace=0.08, hspace=0.25)
+    grid = figure.add_gridspec(
+        1 + prob_rows,
+        prob_cols,
+        height_ratios=[3.0] + [2.0] * prob_rows,
+        left=0.02,
+        right=0.98,
+        bottom=0.6 / height,
+        top=1 - (0.75 if title else 0.3) / height,
+        wspace=0.08,
+        hspace=0.25)
     top_grid = grid[0, :].subgridspec(1, len(top), wspace=0.05)
     for index, (name, picture) in enumerate(top):
         axes = figure.add_subplot(top_grid[0, index])
@@ -136,8 +155,7 @@ def draw_bev_panel(image: Optional[np.ndarray], pred_labels, pred_probs=None, gt
             raise ValueError(f'draw_bev_panel: probabilities {probs.shape} and labels {pred_labels.shape} differ')
         for channel in range(num_classes):
             axes = figure.add_subplot(grid[1 + channel // prob_cols, channel % prob_cols])
-            axes.imshow(bev_to_display(probs[channel]), cmap='viridis', vmin=0.0, vmax=1.0,
-                        interpolation='nearest')
+            axes.imshow(bev_to_display(probs[channel]), cmap='viridis', vmin=0.0, vmax=1.0, interpolation='nearest')
             axes.set_title(class_names[channel], fontsize=8)
             axes.set_axis_off()
     _add_palette_legend(figure, class_names, palette)
@@ -146,9 +164,14 @@ def draw_bev_panel(image: Optional[np.ndarray], pred_labels, pred_probs=None, gt
     return _figure_to_rgb(figure)
 
 
-def draw_comparison_panel(image: Optional[np.ndarray], gt_labels, gt_valid, predictions: Dict[str, object],
-                          palette: Sequence[Colour] = BEV_PALETTE, class_names: Sequence[str] = BEV_CLASSES,
-                          title: Optional[str] = None, dpi: int = 80) -> np.ndarray:
+def draw_comparison_panel(image: Optional[np.ndarray],
+                          gt_labels,
+                          gt_valid,
+                          predictions: Dict[str, object],
+                          palette: Sequence[Colour] = BEV_PALETTE,
+                          class_names: Sequence[str] = BEV_CLASSES,
+                          title: Optional[str] = None,
+                          dpi: int = 80) -> np.ndarray:
     """Camera image, ground truth and several models' predictions of one sample side by side.
 
     Args:
@@ -169,8 +192,8 @@ def draw_comparison_panel(image: Optional[np.ndarray], gt_labels, gt_valid, pred
     pictures += [(name, bev_to_display(colorize_bev(labels, gt_valid, palette)))
                  for name, labels in predictions.items()]
     figure = Figure(figsize=(3.0 * len(pictures), 3.6), dpi=dpi)
-    grid = figure.add_gridspec(1, len(pictures), left=0.01, right=0.99, bottom=0.2, top=0.82 if title else 0.9,
-                               wspace=0.05)
+    grid = figure.add_gridspec(
+        1, len(pictures), left=0.01, right=0.99, bottom=0.2, top=0.82 if title else 0.9, wspace=0.05)
     for index, (name, picture) in enumerate(pictures):
         axes = figure.add_subplot(grid[0, index])
         axes.imshow(picture, interpolation='nearest')

@@ -9,10 +9,10 @@ from mmdet3d.registry import HOOKS
 from mmengine.fileio import get
 from mmengine.hooks import Hook
 
-from .bev_drawing import draw_bev_panel
-from .panel_files import ensure_writable_dir, write_image_atomic
 from ..datasets.bev_palette import BEV_PALETTE
 from ..structures import BEV_CLASSES
+from .bev_drawing import draw_bev_panel
+from .panel_files import ensure_writable_dir, write_image_atomic
 
 
 @HOOKS.register_module()
@@ -47,9 +47,17 @@ class BEVSegVisualizationHook(Hook):
 
     priority = 'NORMAL'
 
-    def __init__(self, draw: bool = False, interval: int = 50, draw_val: bool = True, draw_test: bool = True,
-                 max_samples_per_batch: int = 1, dpi: int = 80, backend_args: Optional[dict] = None,
-                 show: bool = False, wait_time: float = 0.0, test_out_dir: Optional[str] = None) -> None:
+    def __init__(self,
+                 draw: bool = False,
+                 interval: int = 50,
+                 draw_val: bool = True,
+                 draw_test: bool = True,
+                 max_samples_per_batch: int = 1,
+                 dpi: int = 80,
+                 backend_args: Optional[dict] = None,
+                 show: bool = False,
+                 wait_time: float = 0.0,
+                 test_out_dir: Optional[str] = None) -> None:
         if interval < 1:
             raise ValueError(f'BEVSegVisualizationHook.interval must be >= 1, got {interval}')
         if max_samples_per_batch < 1:
@@ -73,13 +81,19 @@ class BEVSegVisualizationHook(Hook):
         if self.draw and self.test_out_dir is not None:
             ensure_writable_dir(self.test_out_dir, 'BEVSegVisualizationHook.test_out_dir')
 
-    def after_val_iter(self, runner, batch_idx: int, data_batch: dict = None,
+    def after_val_iter(self,
+                       runner,
+                       batch_idx: int,
+                       data_batch: dict = None,
                        outputs: Optional[Sequence] = None) -> None:
         """Draw the first samples of every ``interval``-th validation batch at step ``runner.iter``."""
         if self.draw and self.draw_val:
             self._draw(runner, 'val', batch_idx, data_batch, outputs, step=runner.iter)
 
-    def after_test_iter(self, runner, batch_idx: int, data_batch: dict = None,
+    def after_test_iter(self,
+                        runner,
+                        batch_idx: int,
+                        data_batch: dict = None,
                         outputs: Optional[Sequence] = None) -> None:
         """Draw the first samples of every ``interval``-th test batch (step = batch index); with
         ``test_out_dir`` or ``show``, every sample of every batch."""
@@ -147,7 +161,14 @@ class BEVSegVisualizationHook(Hook):
         pred = sample.pred_bev_seg
         gt = sample.gt_bev_seg if 'gt_bev_seg' in sample else None
         name = sample.metainfo.get('sample_data_token') or osp.basename(sample.metainfo.get('img_path', ''))
-        return draw_bev_panel(image, pred.label, pred_probs=pred.probs if 'probs' in pred else None,
-                              gt_labels=None if gt is None else gt.label, gt_valid=None if gt is None else gt.valid,
-                              class_names=BEV_CLASSES, palette=BEV_PALETTE, title=name or None, dpi=self.dpi,
-                              show_valid=True)
+        return draw_bev_panel(
+            image,
+            pred.label,
+            pred_probs=pred.probs if 'probs' in pred else None,
+            gt_labels=None if gt is None else gt.label,
+            gt_valid=None if gt is None else gt.valid,
+            class_names=BEV_CLASSES,
+            palette=BEV_PALETTE,
+            title=name or None,
+            dpi=self.dpi,
+            show_valid=True)

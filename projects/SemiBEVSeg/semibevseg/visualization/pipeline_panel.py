@@ -4,9 +4,9 @@ from typing import Optional, Sequence, Tuple
 import cv2
 import numpy as np
 
-from .bev_drawing import bev_to_display, colorize_bev
 from ..datasets.bev_palette import BEV_PALETTE
 from ..structures import BEV_CLASSES
+from .bev_drawing import bev_to_display, colorize_bev
 
 PANEL_HEIGHT = 392  # two screen pixels per BEV row
 
@@ -24,8 +24,11 @@ def legend_strip(class_names: Sequence[str], palette: Sequence[Tuple[int, int, i
     return strip
 
 
-def draw_pipeline_panel(image: np.ndarray, labels: Optional[np.ndarray] = None, valid: Optional[np.ndarray] = None,
-                        title: str = '', class_names: Sequence[str] = BEV_CLASSES,
+def draw_pipeline_panel(image: np.ndarray,
+                        labels: Optional[np.ndarray] = None,
+                        valid: Optional[np.ndarray] = None,
+                        title: str = '',
+                        class_names: Sequence[str] = BEV_CLASSES,
                         palette: Sequence[Tuple[int, int, int]] = BEV_PALETTE) -> np.ndarray:
     """Image | BEV label (invalid black) | validity mask, with a title line and a legend.
 
@@ -42,8 +45,9 @@ def draw_pipeline_panel(image: np.ndarray, labels: Optional[np.ndarray] = None, 
     """
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise ValueError(f'draw_pipeline_panel expects an H x W x 3 uint8 image, got {image.dtype} {image.shape}')
-    image = cv2.resize(image, (max(1, round(image.shape[1] * PANEL_HEIGHT / image.shape[0])), PANEL_HEIGHT),
-                       interpolation=cv2.INTER_AREA)
+    image = cv2.resize(
+        image, (max(1, round(image.shape[1] * PANEL_HEIGHT / image.shape[0])), PANEL_HEIGHT),
+        interpolation=cv2.INTER_AREA)
     parts = [image]
     if labels is not None:
         labels = np.asarray(labels).astype(bool)

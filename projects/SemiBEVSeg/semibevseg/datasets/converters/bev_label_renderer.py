@@ -12,8 +12,7 @@ import numpy as np
 from shapely.affinity import affine_transform
 from shapely.geometry import box
 
-from ...structures import (INVALID_BIT, NUM_BEV_CLASSES, BEVGrid, bev_plane_points, encode_bev_label,
-                           field_of_view_mask)
+from ...structures import INVALID_BIT, NUM_BEV_CLASSES, BEVGrid, bev_plane_points, encode_bev_label, field_of_view_mask
 from .map_layers import MapLayerGeometry
 from .polygon_fill import fill_convex_pon, fill_rings_exact
 
@@ -114,7 +113,9 @@ class BEVLabelRenderer:
         protocol: ``'exact'`` or ``'pon-convex'``.
     """
 
-    def __init__(self, map_geometries: Dict[str, MapLayerGeometry], grid: BEVGrid = BEVGrid(),
+    def __init__(self,
+                 map_geometries: Dict[str, MapLayerGeometry],
+                 grid: BEVGrid = BEVGrid(),
                  protocol: str = 'exact') -> None:
         if protocol not in LABEL_PROTOCOLS:
             raise ValueError(f'unknown label protocol {protocol!r}, expected one of {LABEL_PROTOCOLS}')
@@ -125,13 +126,18 @@ class BEVLabelRenderer:
             x, z = grid.cell_centres()
         else:
             # PON samples cells at their near-left corners (np.arange(x1, x2, res)).
-            z, x = np.meshgrid(grid.z_min + np.arange(grid.num_rows) * grid.resolution,
-                               grid.x_min + np.arange(grid.num_cols) * grid.resolution, indexing='ij')
+            z, x = np.meshgrid(
+                grid.z_min + np.arange(grid.num_rows) * grid.resolution,
+                grid.x_min + np.arange(grid.num_cols) * grid.resolution,
+                indexing='ij')
         self._sample_points = bev_plane_points(x, z)  # Z x X x 3
         self._occlusion = OcclusionRays(grid, x, z, pon_rays=protocol == 'pon-convex')
 
-    def render(self, inputs: CameraLabelInputs, cam_to_map: Optional[np.ndarray] = None,
-               cam2img: Optional[np.ndarray] = None, image_width: Optional[float] = None) -> np.ndarray:
+    def render(self,
+               inputs: CameraLabelInputs,
+               cam_to_map: Optional[np.ndarray] = None,
+               cam2img: Optional[np.ndarray] = None,
+               image_width: Optional[float] = None) -> np.ndarray:
         """The label of ``inputs``' camera, or of a camera with another pose / K at the same place.
 
         Args:
@@ -144,13 +150,12 @@ class BEVLabelRenderer:
         Returns:
             ``Z x X`` uint16 packed label.
         """
-        return self.render_cameras(
-            inputs, [inputs.cam_to_map if cam_to_map is None else cam_to_map],
-            [inputs.cam2img if cam2img is None else cam2img],
-            [inputs.image_width if image_width is None else image_width])[0]
+        return self.render_cameras(inputs, [inputs.cam_to_map if cam_to_map is None else cam_to_map],
+                                   [inputs.cam2img if cam2img is None else cam2img],
+                                   [inputs.image_width if image_width is None else image_width])[0]
 
-    def render_cameras(self, inputs: CameraLabelInputs, cam_to_map: Sequence[np.ndarray],
-                       cam2img: Sequence[np.ndarray], image_width: Sequence[float]) -> np.ndarray:
+    def render_cameras(self, inputs: CameraLabelInputs, cam_to_map: Sequence[np.ndarray], cam2img: Sequence[np.ndarray],
+                       image_width: Sequence[float]) -> np.ndarray:
         """Labels of ``n`` cameras sharing one keyframe (``inputs``' location, boxes and lidar).
 
         The cameras are rasterised in one vectorised pass (numpy's per-call overhead, not arithmetic,
@@ -189,26 +194,30 @@ class BEVLabelRenderer:
         point_x = lidar_to_cam[:, 0, :3] @ points_t + lidar_to_cam[:, 0, 3:]
         point_z = lidar_to_cam[:, 2, :3] @ points_t + lidar_to_cam[:, 2, 3:]
         # 'pon-convex': PON's right-open test 0 <= u < W, evaluated as PON's script did.
-        unseen = ~field_of_view_mask(cam2img[:, None, None], self._sample_points, image_width[:, None, None],
-                                     right_open=self.protocol != 'exact')
+        unseen = ~field_of_view_mask(
+            cam2img[:, None, None],
+            self._sample_points,
+            image_width[:, None, None],
+            right_open=self.protocol != 'exact')
         unseen |= self._occlusion.mask(point_x, point_z)
         if self.protocol == 'exact':
             packed = self._fill_exact(geometry, inputs, cam_to_map)
             return packed | (unseen.astype(np.uint16) << INVALID_BIT)
         labels = np.stack([self._fill_pon(geometry, inputs, pose) for pose in cam_to_map])
-        return np.stack([encode_bev_label(label[:NUM_BEV_CLASSES], label[INVALID_BIT] | invalid)
-                         for label, invalid in zip(labels, unseen)])
+        return np.stack([
+            encode_bev_label(label[:NUM_BEV_CLASSES], label[INVALID_BIT] | invalid)
+            for label, invalid in zip(labels, unseen)
+        ])
 
     def _bev_regions(self, cam_to_map: np.ndarray) -> np.ndarray:
         """``n x 4 x 2`` map-frame corners of each camera's BEV area."""
         grid = self.grid
-        corners = np.array([[grid.x_min, grid.z_min, 1.0], [grid.x_max, grid.z_min, 1.0],
-                            [grid.x_max, grid.z_max, 1.0], [grid.x_min, grid.z_max, 1.0]])
+        corners = np.array([[grid.x_min, grid.z_min, 1.0], [grid.x_max, grid.z_min, 1.0], [grid.x_max, grid.z_max, 1.0],
+                            [grid.x_min, grid.z_max, 1.0]])
         planes = np.stack([bev_plane_affine(pose) for pose in cam_to_map])
         return np.einsum('nij,kj->nki', planes, corners)[:, :, :2]
 
-    def _fill_exact(self, geometry: MapLayerGeometry, inputs: CameraLabelInputs,
-                    cam_to_map: np.ndarray) -> np.ndarray:
+    def _fill_exact(self, geometry: MapLayerGeometry, inputs: CameraLabelInputs, cam_to_map: np.ndarray) -> np.ndarray:
         """``n x Z x X`` packed exact labels (bit 14 so far: boxes of unmapped categories)."""
         num_cameras = len(cam_to_map)
         corners = self._bev_regions(cam_to_map).reshape(-1, 2)
@@ -230,22 +239,21 @@ class BEVLabelRenderer:
         map_vertices = np.concatenate(vertices, axis=0)
         lengths, holes, channels = np.concatenate(lengths), np.concatenate(holes), np.concatenate(channels)
         # Every camera gets its own copy of the rings in its own cell coordinates.
-        map_to_cell = np.linalg.inv(np.stack([bev_plane_affine(pose) for pose in cam_to_map])
-                                    @ self.grid.bev_to_camera_affine())
+        map_to_cell = np.linalg.inv(
+            np.stack([bev_plane_affine(pose) for pose in cam_to_map]) @ self.grid.bev_to_camera_affine())
         cells = map_vertices @ map_to_cell[:, :2, :2].transpose(0, 2, 1) + map_to_cell[:, None, :2, 2]
-        return fill_rings_exact(cells.reshape(-1, 2), np.tile(lengths, num_cameras), np.tile(channels, num_cameras),
-                                np.tile(holes, num_cameras), self.grid.shape,
-                                np.repeat(np.arange(num_cameras), len(lengths)), num_cameras)
+        return fill_rings_exact(
+            cells.reshape(-1, 2), np.tile(lengths, num_cameras), np.tile(channels, num_cameras),
+            np.tile(holes, num_cameras), self.grid.shape, np.repeat(np.arange(num_cameras), len(lengths)), num_cameras)
 
-    def _fill_pon(self, geometry: MapLayerGeometry, inputs: CameraLabelInputs,
-                  cam_to_map: np.ndarray) -> np.ndarray:
+    def _fill_pon(self, geometry: MapLayerGeometry, inputs: CameraLabelInputs, cam_to_map: np.ndarray) -> np.ndarray:
         # Same operations in the same order as PON's script (shapely affine maps, np.dot for boxes), so
         # that rounding to whole cells gives the same vertices.
         grid = self.grid
         plane = bev_plane_affine(cam_to_map)
         map_to_bev = np.linalg.inv(plane)
         origin = np.array([grid.x_min, grid.z_min])
-        masks = np.zeros((NUM_BEV_CLASSES + 1,) + grid.shape, dtype=np.uint8)
+        masks = np.zeros((NUM_BEV_CLASSES + 1, ) + grid.shape, dtype=np.uint8)
         region = _affine(box(grid.x_min, grid.z_min, grid.x_max, grid.z_max), plane)
         for channel, layer in enumerate(geometry.layers):
             for index in layer.query(region):
@@ -256,8 +264,9 @@ class BEVLabelRenderer:
                     fill_convex_pon(masks[channel], (np.asarray(part.exterior.coords) - origin) / grid.resolution, 1)
                     for interior in part.interiors:
                         fill_convex_pon(masks[channel], (np.asarray(interior.coords) - origin) / grid.resolution, 0)
-        for footprint, channel in zip(np.asarray(inputs.box_footprints).reshape(-1, 4, 2),
-                                      np.asarray(inputs.box_channels).reshape(-1)):
+        for footprint, channel in zip(
+                np.asarray(inputs.box_footprints).reshape(-1, 4, 2),
+                np.asarray(inputs.box_channels).reshape(-1)):
             bev = np.dot(map_to_bev[:2, :2], footprint.T).T + map_to_bev[:2, 2]
             fill_convex_pon(masks[int(channel)], (bev - origin) / grid.resolution, 1)
         return masks.astype(bool)

@@ -21,10 +21,10 @@ from ...fileio import write_bytes_atomic, write_json_atomic
 from ...structures import BEV_CLASSES, BEVGrid
 from ..info_files import LABEL_STAMP_NAME, label_stamp
 from .bev_label_renderer import LABEL_PROTOCOLS, BEVLabelRenderer, CameraLabelInputs
-from .png_writer import encode_uint16_png
 from .map_layers import MapLayerGeometry, map_expansion_path
 from .nuscenes_inputs import (box_bottom_footprints, box_label_channel, camera_channels, check_map_expansion,
                               check_nuscenes_dataroot, load_lidar_points, load_scene_split, sensor_to_map)
+from .png_writer import encode_uint16_png
 
 LABEL_DIR_NAME = 'bev_labels'
 SPLITS = ('train', 'val', 'test')  # 'test' only where the scene split holds test scenes
@@ -60,14 +60,21 @@ def sample_task(nusc, sample: dict, location: str, label_dir: str, skipped: Opti
             skipped.append(str(error))
             continue
         calibration = nusc.get('calibrated_sensor', record['calibrated_sensor_token'])
-        cameras.append(dict(
-            sample_data_token=record['token'], channel=channel, filename=record['filename'],
-            width=int(record['width']), height=int(record['height']),
-            cam_to_map=cam_to_map, cam2img=np.asarray(calibration['camera_intrinsic'], dtype=float),
-            label_file=osp.join(label_dir, f'{record["token"]}.png')))
+        cameras.append(
+            dict(
+                sample_data_token=record['token'],
+                channel=channel,
+                filename=record['filename'],
+                width=int(record['width']),
+                height=int(record['height']),
+                cam_to_map=cam_to_map,
+                cam2img=np.asarray(calibration['camera_intrinsic'], dtype=float),
+                label_file=osp.join(label_dir, f'{record["token"]}.png')))
     return dict(
-        sample_token=sample['token'], location=location,
-        lidar_path=osp.join(nusc.dataroot, lidar_record['filename']), lidar_to_map=sensor_to_map(nusc, lidar_record),
+        sample_token=sample['token'],
+        location=location,
+        lidar_path=osp.join(nusc.dataroot, lidar_record['filename']),
+        lidar_to_map=sensor_to_map(nusc, lidar_record),
         box_translation=np.array([a['translation'] for a in annotations], dtype=float).reshape(-1, 3),
         box_size=np.array([a['size'] for a in annotations], dtype=float).reshape(-1, 3),
         box_rotation=np.array([a['rotation'] for a in annotations], dtype=float).reshape(-1, 4),
@@ -78,11 +85,17 @@ def sample_task(nusc, sample: dict, location: str, label_dir: str, skipped: Opti
 def camera_inputs_of_task(task: dict, lidar_points: np.ndarray) -> List[CameraLabelInputs]:
     """One :class:`CameraLabelInputs` per camera of a sample task (boxes and lidar-frame points shared)."""
     footprints = box_bottom_footprints(task['box_translation'], task['box_size'], task['box_rotation'])
-    return [CameraLabelInputs(location=task['location'], cam_to_map=camera['cam_to_map'], cam2img=camera['cam2img'],
-                              image_width=camera['width'], box_footprints=footprints,
-                              box_channels=task['box_channels'], lidar_points=lidar_points,
-                              lidar_to_map=task['lidar_to_map'])
-            for camera in task['cameras']]
+    return [
+        CameraLabelInputs(
+            location=task['location'],
+            cam_to_map=camera['cam_to_map'],
+            cam2img=camera['cam2img'],
+            image_width=camera['width'],
+            box_footprints=footprints,
+            box_channels=task['box_channels'],
+            lidar_points=lidar_points,
+            lidar_to_map=task['lidar_to_map']) for camera in task['cameras']
+    ]
 
 
 def scene_location(nusc, scene: dict) -> str:
@@ -131,14 +144,17 @@ def convert_sample_task(task: dict, renderer: Optional[BEVLabelRenderer] = None)
     if not todo:
         return 0, len(task['cameras'])
     inputs = camera_inputs_of_task(task, load_lidar_points(task['lidar_path']))
-    labels = renderer.render_cameras(inputs[0], [inputs[i].cam_to_map for i in todo],
-                                     [inputs[i].cam2img for i in todo], [inputs[i].image_width for i in todo])
+    labels = renderer.render_cameras(inputs[0], [inputs[i].cam_to_map for i in todo], [inputs[i].cam2img for i in todo],
+                                     [inputs[i].image_width for i in todo])
     for index, label in zip(todo, labels):
         write_png_atomic(task['cameras'][index]['label_file'], label)
     return len(todo), len(task['cameras']) - len(todo)
 
 
-def _build_plan(nusc, split_scenes: Dict[str, List[str]], root_path: str, label_dir: str,
+def _build_plan(nusc,
+                split_scenes: Dict[str, List[str]],
+                root_path: str,
+                label_dir: str,
                 skipped: Optional[List[str]] = None) -> Tuple[List[dict], Dict[str, List[dict]], Dict[str, int]]:
     """Tasks for every keyframe of the split's scenes, the info items per split, scenes per split.
 
@@ -178,12 +194,18 @@ def _build_plan(nusc, split_scenes: Dict[str, List[str]], root_path: str, label_
                     skipped.append(message)
                     continue
                 kept.append(camera)
-                items[split].append(dict(
-                    sample_data_token=camera['sample_data_token'], sample_token=sample['token'],
-                    scene_name=scene['name'], keyframe_index=keyframe_index, camera=camera['channel'],
-                    img_path=camera['filename'], img_width=camera['width'], img_height=camera['height'],
-                    cam2img=camera['cam2img'].tolist(),
-                    label_path=osp.relpath(camera['label_file'], root_path)))
+                items[split].append(
+                    dict(
+                        sample_data_token=camera['sample_data_token'],
+                        sample_token=sample['token'],
+                        scene_name=scene['name'],
+                        keyframe_index=keyframe_index,
+                        camera=camera['channel'],
+                        img_path=camera['filename'],
+                        img_width=camera['width'],
+                        img_height=camera['height'],
+                        cam2img=camera['cam2img'].tolist(),
+                        label_path=osp.relpath(camera['label_file'], root_path)))
             task['cameras'] = kept
             if kept:
                 tasks.append(task)
@@ -207,8 +229,14 @@ def _prepare_label_dir(label_dir: str, stamp: dict) -> None:
         os.remove(stale)
 
 
-def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 1, protocol: str = 'exact',
-                     grid: BEVGrid = BEVGrid(), progress: bool = True, skip_damaged: bool = False) -> dict:
+def convert_nuscenes(root_path: str,
+                     version: str,
+                     out_dir: str,
+                     workers: int = 1,
+                     protocol: str = 'exact',
+                     grid: BEVGrid = BEVGrid(),
+                     progress: bool = True,
+                     skip_damaged: bool = False) -> dict:
     """Write ``<out_dir>/bev_labels/<token>.png`` for every camera keyframe and the info files.
 
     One info file per split of the scene split: train and val, plus test when the split has test scenes.
@@ -250,8 +278,9 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
     locations = sorted({task['location'] for task in tasks})
     for location in locations:
         check_map_expansion(map_expansion_path(root_path, location))
-    renderer = BEVLabelRenderer({location: MapLayerGeometry.from_dataroot(root_path, location, protocol)
-                                 for location in locations}, grid, protocol)
+    renderer = BEVLabelRenderer(
+        {location: MapLayerGeometry.from_dataroot(root_path, location, protocol)
+         for location in locations}, grid, protocol)
     _prepare_label_dir(label_dir, label_stamp(protocol, grid.to_dict(), BEV_CLASSES))
     for stale in glob.glob(osp.join(out_dir, 'semibevseg_infos_*.json.*.tmp')):
         os.remove(stale)
@@ -268,22 +297,36 @@ def convert_nuscenes(root_path: str, version: str, out_dir: str, workers: int = 
         else:
             method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
             chunksize = max(1, min(16, len(tasks) // (workers * 8)))
-            with multiprocessing.get_context(method).Pool(workers, _init_worker, (renderer,)) as pool:
+            with multiprocessing.get_context(method).Pool(workers, _init_worker, (renderer, )) as pool:
                 for done, skipped in pool.imap_unordered(convert_sample_task, tasks, chunksize):
                     written, present = written + done, present + skipped
                     bar.update(done + skipped)
 
     labels_seconds, labels_cpu_seconds = time.perf_counter() - labels_start, time.process_time() - labels_cpu_start
-    metainfo = dict(dataset='nuscenes', version=version, classes=list(BEV_CLASSES), bev_grid=grid.to_dict(),
-                    label_protocol=protocol, scene_split=osp.basename(split_path))
-    summary = dict(version=version, label_protocol=protocol, written=written, already_present=present, splits={},
-                   skipped=len(damaged or ()), skipped_samples=list(damaged or ()),
-                   seconds=dict(setup=labels_start - start, labels=labels_seconds, labels_cpu=labels_cpu_seconds))
+    metainfo = dict(
+        dataset='nuscenes',
+        version=version,
+        classes=list(BEV_CLASSES),
+        bev_grid=grid.to_dict(),
+        label_protocol=protocol,
+        scene_split=osp.basename(split_path))
+    summary = dict(
+        version=version,
+        label_protocol=protocol,
+        written=written,
+        already_present=present,
+        splits={},
+        skipped=len(damaged or ()),
+        skipped_samples=list(damaged or ()),
+        seconds=dict(setup=labels_start - start, labels=labels_seconds, labels_cpu=labels_cpu_seconds))
     for split in (name for name in SPLITS if name in split_scenes):
         path = info_file_path(out_dir, split)
         write_json_atomic(path, dict(metainfo=dict(metainfo, split=split), data_list=items[split]))
         summary['splits'][split] = dict(
-            images=len(items[split]), keyframes=len({item['sample_token'] for item in items[split]}),
-            scenes=num_scenes[split], info_file=path)
+            images=len(items[split]),
+            keyframes=len({item['sample_token']
+                           for item in items[split]}),
+            scenes=num_scenes[split],
+            info_file=path)
     summary['seconds']['total'] = time.perf_counter() - start
     return summary

@@ -27,8 +27,7 @@ def check_nuscenes_dataroot(dataroot: str, version: str) -> None:
         raise FileNotFoundError(f'nuScenes dataroot not found: {dataroot}')
     table_root = osp.join(dataroot, version)
     if not osp.isdir(table_root):
-        found = sorted(name for name in os.listdir(dataroot)
-                       if osp.isfile(osp.join(dataroot, name, 'scene.json')))
+        found = sorted(name for name in os.listdir(dataroot) if osp.isfile(osp.join(dataroot, name, 'scene.json')))
         raise FileNotFoundError(f'unknown nuScenes version {version!r}: {table_root} does not exist '
                                 f'(versions found in {dataroot}: {found})')
     for table in NUSCENES_TABLES:
@@ -128,9 +127,10 @@ def quaternions_to_matrices(quaternions: np.ndarray) -> np.ndarray:
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
     w, x, y, z = q.T
     return np.stack([
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1).reshape(-1, 3, 3)
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), 2 * (x * y + w * z), 1 - 2 *
+        (x * x + z * z), 2 * (y * z - w * x), 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    ],
+                    axis=1).reshape(-1, 3, 3)
 
 
 def box_bottom_footprints(translation: np.ndarray, size: np.ndarray, rotation: np.ndarray) -> np.ndarray:
@@ -149,8 +149,11 @@ def box_bottom_footprints(translation: np.ndarray, size: np.ndarray, rotation: n
     size = np.asarray(size, dtype=np.float64).reshape(-1, 3)
     width, length, height = size[:, 0:1], size[:, 1:2], size[:, 2:3]
     # Box.corners() columns 2, 3, 7, 6: the bottom face, in ring order.
-    local = np.stack([length / 2 * np.array([1, 1, -1, -1]), width / 2 * np.array([-1, 1, 1, -1]),
-                      np.repeat(-height / 2, 4, axis=1)], axis=1)  # B x 3 x 4
+    local = np.stack([
+        length / 2 * np.array([1, 1, -1, -1]), width / 2 * np.array([-1, 1, 1, -1]),
+        np.repeat(-height / 2, 4, axis=1)
+    ],
+                     axis=1)  # B x 3 x 4
     corners = quaternions_to_matrices(rotation) @ local + np.asarray(translation, dtype=np.float64).reshape(-1, 3, 1)
     return corners[:, :2, :].transpose(0, 2, 1)
 
@@ -201,13 +204,14 @@ def sensor_to_map(nusc, sample_data: dict) -> np.ndarray:
         ValueError: a pose token the tables do not hold, naming the table file and both tokens.
     """
     pose = pose_matrix(_record(nusc, 'ego_pose', sample_data['ego_pose_token'], sample_data))
-    return pose @ pose_matrix(_record(nusc, 'calibrated_sensor', sample_data['calibrated_sensor_token'],
-                                      sample_data))
+    return pose @ pose_matrix(_record(nusc, 'calibrated_sensor', sample_data['calibrated_sensor_token'], sample_data))
 
 
 def camera_channels(nusc, sample: dict) -> List[str]:
     """The sample's camera channels, PON's order first."""
-    cameras = [channel for channel, token in sample['data'].items()
-               if nusc.get('sample_data', token)['sensor_modality'] == 'camera']
+    cameras = [
+        channel for channel, token in sample['data'].items()
+        if nusc.get('sample_data', token)['sensor_modality'] == 'camera'
+    ]
     known = [channel for channel in CAMERA_ORDER if channel in cameras]
     return known + sorted(set(cameras) - set(known))

@@ -30,5 +30,5 @@ def encode_uint16_png(image: np.ndarray, level: int = 1) -> bytes:
     scanlines[0, 1:] = data[0]
     np.subtract(data[1:], data[:-1], out=scanlines[1:, 1:])  # modulo 256, as PNG specifies
     header = struct.pack('>IIBBBBB', width, height, 16, 0, 0, 0, 0)
-    return (_SIGNATURE + _chunk(b'IHDR', header) + _chunk(b'IDAT', zlib.compress(scanlines.tobytes(), level))
-            + _chunk(b'IEND', b''))
+    return (_SIGNATURE + _chunk(b'IHDR', header) + _chunk(b'IDAT', zlib.compress(scanlines.tobytes(), level)) +
+            _chunk(b'IEND', b''))

@@ -9,8 +9,12 @@ import cv2
 import numpy as np
 
 
-def fill_rings_exact(vertices: np.ndarray, ring_lengths: np.ndarray, ring_channels: np.ndarray,
-                     ring_is_hole: np.ndarray, shape: Sequence[int], ring_images: Optional[np.ndarray] = None,
+def fill_rings_exact(vertices: np.ndarray,
+                     ring_lengths: np.ndarray,
+                     ring_channels: np.ndarray,
+                     ring_is_hole: np.ndarray,
+                     shape: Sequence[int],
+                     ring_images: Optional[np.ndarray] = None,
                      num_images: int = 1) -> np.ndarray:
     """Bit-packed masks of the cells whose centre lies inside the union of each channel's polygons.
 

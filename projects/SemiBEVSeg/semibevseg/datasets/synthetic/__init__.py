@@ -11,8 +11,7 @@ from .layout import WorldLayout, build_layout
 from .world import SyntheticWorld, WorldConfig
 
 __all__ = [
-    'BOX_SIZES', 'DETECTION_CLASS_COLOURS', 'GROUND_COLOURS', 'GROUND_LAYERS', 'LOCATIONS',
-    'UNMAPPED_CATEGORY_COLOURS', 'box_colour', 'DEFAULT_RENDER_SCALE', 'DEFAULT_SAMPLES_PER_SCENE',
-    'DEFAULT_SCENES', 'SPLIT_FILENAME', 'generate_synthetic_world', 'scene_split', 'WorldLayout', 'build_layout',
-    'SyntheticWorld', 'WorldConfig'
+    'BOX_SIZES', 'DETECTION_CLASS_COLOURS', 'GROUND_COLOURS', 'GROUND_LAYERS', 'LOCATIONS', 'UNMAPPED_CATEGORY_COLOURS',
+    'box_colour', 'DEFAULT_RENDER_SCALE', 'DEFAULT_SAMPLES_PER_SCENE', 'DEFAULT_SCENES', 'SPLIT_FILENAME',
+    'generate_synthetic_world', 'scene_split', 'WorldLayout', 'build_layout', 'SyntheticWorld', 'WorldConfig'
 ]

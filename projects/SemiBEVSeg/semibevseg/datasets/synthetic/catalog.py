@@ -11,8 +11,8 @@ from nuscenes.eval.detection.utils import category_to_detection_name
 Colour = Tuple[int, int, int]
 
 # The four nuScenes map names; NuScenesMap refuses any other location.
-LOCATIONS: Tuple[str, ...] = ('boston-seaport', 'singapore-onenorth', 'singapore-hollandvillage',
-                              'singapore-queenstown')
+LOCATIONS: Tuple[str,
+                 ...] = ('boston-seaport', 'singapore-onenorth', 'singapore-hollandvillage', 'singapore-queenstown')
 
 # (name, description) of every nuScenes v1.0 category, in the devkit's lidarseg index order.
 CATEGORIES: Tuple[Tuple[str, str], ...] = (
@@ -44,7 +44,7 @@ CATEGORIES: Tuple[Tuple[str, str], ...] = (
 ATTRIBUTES: Tuple[Tuple[str, str], ...] = (
     ('vehicle.moving', 'Vehicle is moving.'),
     ('vehicle.stopped', 'Vehicle, with a driver/rider in/on it, is currently stationary but has an intent '
-                        'to move.'),
+     'to move.'),
     ('vehicle.parked', 'Vehicle is stationary (usually for longer duration) with no immediate intent to move.'),
     ('cycle.with_rider', 'There is a rider on the bicycle or motorcycle.'),
     ('cycle.without_rider', 'There is NO rider on the bicycle or motorcycle.'),
@@ -101,8 +101,7 @@ UNMAPPED_CATEGORY_COLOURS: Dict[str, Colour] = {
 }
 
 # Ground layers of the rendered world, in raster index order (see ground.py).
-GROUND_LAYERS: Tuple[str, ...] = ('background', 'walkway', 'road', 'carpark', 'crossing_stripe',
-                                  'lane_marking')
+GROUND_LAYERS: Tuple[str, ...] = ('background', 'walkway', 'road', 'carpark', 'crossing_stripe', 'lane_marking')
 GROUND_COLOURS: Dict[str, Colour] = {
     'background': (92, 112, 64),
     'walkway': (190, 150, 112),
@@ -113,7 +112,11 @@ GROUND_COLOURS: Dict[str, Colour] = {
 }
 # Lidar intensity per ground layer (road paint reflects more than asphalt).
 GROUND_INTENSITIES: Dict[str, float] = {
-    'background': 4.0, 'walkway': 18.0, 'road': 9.0, 'carpark': 11.0, 'crossing_stripe': 70.0,
+    'background': 4.0,
+    'walkway': 18.0,
+    'road': 9.0,
+    'carpark': 11.0,
+    'crossing_stripe': 70.0,
     'lane_marking': 65.0,
 }
 SKY_ZENITH: Colour = (96, 146, 214)

@@ -18,8 +18,8 @@ import numpy as np
 from tqdm import tqdm
 
 from ...fileio import write_bytes_atomic
-from .renderer import CameraRays, encode_jpeg, render_camera
 from .lidar import cast_sweep
+from .renderer import CameraRays, encode_jpeg, render_camera
 from .sensors import IMAGE_HEIGHT, IMAGE_WIDTH
 from .tables import LidarStats, build_tables, map_filename
 from .world import SyntheticWorld, WorldConfig
@@ -42,7 +42,7 @@ _RAYS: Dict[Tuple[bytes, float], CameraRays] = {}
 def _init_worker(config: WorldConfig, out_dir: str, render_scale: float, pooled: bool = False) -> None:
     global _WORLD, _OUT_DIR, _RENDER_SCALE
     if pooled:
-        cv2.setNumThreads(1)   # parallelism comes from the worker processes; avoid oversubscribing cores
+        cv2.setNumThreads(1)  # parallelism comes from the worker processes; avoid oversubscribing cores
     if _WORLD is None or _WORLD.config != config:
         _WORLD = SyntheticWorld(config)
     _OUT_DIR, _RENDER_SCALE = out_dir, render_scale
@@ -51,7 +51,7 @@ def _init_worker(config: WorldConfig, out_dir: str, render_scale: float, pooled:
 def _camera_rays(intrinsics: np.ndarray) -> CameraRays:
     key = (np.asarray(intrinsics, dtype=np.float64).tobytes(), _RENDER_SCALE)
     if key not in _RAYS:
-        if len(_RAYS) >= 6:   # keep one log's rig (six cameras) in memory
+        if len(_RAYS) >= 6:  # keep one log's rig (six cameras) in memory
             _RAYS.clear()
         _RAYS[key] = CameraRays(intrinsics, IMAGE_WIDTH, IMAGE_HEIGHT, _RENDER_SCALE)
     return _RAYS[key]
@@ -87,7 +87,7 @@ def _worker_context() -> multiprocessing.context.BaseContext:
     """
     methods = multiprocessing.get_all_start_methods()
     if 'fork' in methods and _thread_count() == 1:
-        return multiprocessing.get_context('fork')   # workers inherit the world already built
+        return multiprocessing.get_context('fork')  # workers inherit the world already built
     if 'forkserver' in methods:
         context = multiprocessing.get_context('forkserver')
         context.set_forkserver_preload([__name__])
@@ -103,8 +103,7 @@ def _thread_count() -> int:
         return 0
 
 
-def scene_split(scene_names: List[str], val_scenes: Optional[int] = None,
-                test_scenes: int = 0) -> Dict[str, List[str]]:
+def scene_split(scene_names: List[str], val_scenes: Optional[int] = None, test_scenes: int = 0) -> Dict[str, List[str]]:
     """Split scenes in order: training first, then validation, then (optionally) test scenes.
 
     Args:
@@ -140,10 +139,16 @@ def scene_split(scene_names: List[str], val_scenes: Optional[int] = None,
     return split
 
 
-def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
-                             samples_per_scene: int = DEFAULT_SAMPLES_PER_SCENE, seed: int = 0, workers: int = 1,
-                             version: str = 'v1.0-mini', render_scale: float = DEFAULT_RENDER_SCALE,
-                             val_scenes: Optional[int] = None, test_scenes: int = 0, progress: bool = False) -> dict:
+def generate_synthetic_world(out_dir: str,
+                             num_scenes: int = DEFAULT_SCENES,
+                             samples_per_scene: int = DEFAULT_SAMPLES_PER_SCENE,
+                             seed: int = 0,
+                             workers: int = 1,
+                             version: str = 'v1.0-mini',
+                             render_scale: float = DEFAULT_RENDER_SCALE,
+                             val_scenes: Optional[int] = None,
+                             test_scenes: int = 0,
+                             progress: bool = False) -> dict:
     """Write a synthetic nuScenes-format dataroot that the unmodified nuscenes-devkit loads.
 
     Args:
@@ -171,7 +176,7 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
     config = WorldConfig(num_scenes=num_scenes, samples_per_scene=samples_per_scene, seed=seed)
     # Refuse impossible split counts before rendering anything.
     scene_split([f'{index}' for index in range(num_scenes)], val_scenes, test_scenes)
-    world = _WORLD = SyntheticWorld(config)   # forked workers inherit it
+    world = _WORLD = SyntheticWorld(config)  # forked workers inherit it
     os.makedirs(out_dir, exist_ok=True)
     remove_temporaries(out_dir)
     # Old tables would point at files this run rewrites: drop them, so until this run's tables are
@@ -181,8 +186,7 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
         shutil.rmtree(table_root)
     tasks = [(s, k) for s in range(num_scenes) for k in range(samples_per_scene)]
     lidar_stats: LidarStats = {}
-    with tqdm(total=len(tasks), unit='keyframe', desc='synthetic world', disable=not progress,
-              file=sys.stderr) as bar:
+    with tqdm(total=len(tasks), unit='keyframe', desc='synthetic world', disable=not progress, file=sys.stderr) as bar:
         if workers == 1:
             _init_worker(config, out_dir, render_scale)
             # Single-threaded OpenCV here too: its thread pool would make later forks from this process unsafe.
@@ -196,23 +200,34 @@ def generate_synthetic_world(out_dir: str, num_scenes: int = DEFAULT_SCENES,
                 cv2.setNumThreads(previous_threads)
         else:
             context = _worker_context()
-            with context.Pool(workers, initializer=_init_worker,
-                              initargs=(config, out_dir, render_scale, True)) as pool:
+            with context.Pool(
+                    workers, initializer=_init_worker, initargs=(config, out_dir, render_scale, True)) as pool:
                 # Keyframes of a scene go to one worker together, so it builds that log's camera rays once.
-                for key, indices, points, rays in pool.imap_unordered(_render_keyframe, tasks,
-                                                                      chunksize=max(1, samples_per_scene // 2)):
+                for key, indices, points, rays in pool.imap_unordered(
+                        _render_keyframe, tasks, chunksize=max(1, samples_per_scene // 2)):
                     lidar_stats[key] = (indices, points, rays)
                     bar.update()
 
     for location, layout in world.layouts.items():
         atomic_write_png(os.path.join(out_dir, map_filename(location)), world.grounds[location].semantic_prior())
-        atomic_write_json(os.path.join(out_dir, 'maps', 'expansion', f'{location}.json'),
-                          map_expansion_json(layout, seed))
+        atomic_write_json(
+            os.path.join(out_dir, 'maps', 'expansion', f'{location}.json'), map_expansion_json(layout, seed))
     tables = build_tables(world, lidar_stats)
     write_tables(table_root, tables)
     split = scene_split([world.scene_name(s) for s in range(num_scenes)], val_scenes, test_scenes)
     split_path = os.path.join(out_dir, SPLIT_FILENAME)
     write_bytes_atomic(split_path, json.dumps(split, indent=2).encode())
-    return dict(dataroot=os.path.abspath(out_dir), version=version, seed=seed, locations=list(world.layouts),
-                counts={name: len(records) for name, records in tables.items()},
-                split={name: len(names) for name, names in split.items()}, split_file=split_path)
+    return dict(
+        dataroot=os.path.abspath(out_dir),
+        version=version,
+        seed=seed,
+        locations=list(world.layouts),
+        counts={
+            name: len(records)
+            for name, records in tables.items()
+        },
+        split={
+            name: len(names)
+            for name, names in split.items()
+        },
+        split_file=split_path)

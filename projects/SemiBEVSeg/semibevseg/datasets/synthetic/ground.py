@@ -20,12 +20,12 @@ from .layout import LANE_OFFSET, WorldLayout
 RASTER_RESOLUTION = 0.1
 _SUBPIXEL_BITS = 4
 LAYER_INDEX = {name: index for index, name in enumerate(GROUND_LAYERS)}
-STRIPE_WIDTH = 0.5   # zebra stripes and gaps
+STRIPE_WIDTH = 0.5  # zebra stripes and gaps
 DASH_ON, DASH_PERIOD = 3.0, 9.0
 MARKING_WIDTH_PIXELS = 2
 NOISE_BITS = 4
 NOISE_LEVELS = 1 << NOISE_BITS
-NOISE_AMPLITUDE = 0.07   # relative brightness change of the ground texture
+NOISE_AMPLITUDE = 0.07  # relative brightness change of the ground texture
 
 
 def _to_fixed_point(xy: np.ndarray) -> np.ndarray:
@@ -39,8 +39,11 @@ def _fill_polygons(raster: np.ndarray, polygons: Iterable[Polygon], value: int) 
     for polygon in polygons:
         rings = [polygon.exterior] + list(polygon.interiors)
         # cv2.fillPoly with all rings at once fills by parity, so holes stay unfilled.
-        cv2.fillPoly(raster, [_to_fixed_point(np.asarray(ring.coords)) for ring in rings], int(value),
-                     lineType=cv2.LINE_8, shift=_SUBPIXEL_BITS)
+        cv2.fillPoly(
+            raster, [_to_fixed_point(np.asarray(ring.coords)) for ring in rings],
+            int(value),
+            lineType=cv2.LINE_8,
+            shift=_SUBPIXEL_BITS)
 
 
 def _polyline_segments(road_points: np.ndarray, arc: np.ndarray, on: float, period: float) -> List[np.ndarray]:
@@ -94,8 +97,9 @@ class GroundRaster:
             cv2.polylines(markings, edges, False, 1, MARKING_WIDTH_PIXELS, cv2.LINE_8, _SUBPIXEL_BITS)
         junctions = np.zeros_like(layers)
         areas = [road.area(2 * LANE_OFFSET + 0.5) for road in layout.roads]
-        overlaps = [a.intersection(b).buffer(3.0) for i, a in enumerate(areas) for b in areas[i + 1:]
-                    if a.intersects(b)]
+        overlaps = [
+            a.intersection(b).buffer(3.0) for i, a in enumerate(areas) for b in areas[i + 1:] if a.intersects(b)
+        ]
         if overlaps:
             merged = unary_union(overlaps)
             _fill_polygons(junctions, getattr(merged, 'geoms', [merged]), 1)
@@ -109,8 +113,8 @@ class GroundRaster:
             c0, r0 = int(x0 / RASTER_RESOLUTION) - 1, int(y0 / RASTER_RESOLUTION) - 1
             c1, r1 = int(np.ceil(x1 / RASTER_RESOLUTION)) + 1, int(np.ceil(y1 / RASTER_RESOLUTION)) + 1
             patch = np.zeros((r1 - r0, c1 - c0), dtype=np.uint8)
-            shifted = Polygon(np.asarray(crossing.polygon.exterior.coords) - [c0 * RASTER_RESOLUTION,
-                                                                              r0 * RASTER_RESOLUTION])
+            shifted = Polygon(
+                np.asarray(crossing.polygon.exterior.coords) - [c0 * RASTER_RESOLUTION, r0 * RASTER_RESOLUTION])
             _fill_polygons(patch, [shifted], 1)
             rows, cols = np.nonzero(patch)
             centre = np.asarray(crossing.polygon.centroid.coords[0])
@@ -156,7 +160,7 @@ def _noise_levels(shape: tuple) -> np.ndarray:
     (50.9 m, 48.8 m) differ so the pattern does not visibly repeat. The result is shared (read-only).
     """
     rng = np.random.default_rng(12345)
-    fine = (rng.random((509, 509)) * 10).astype(np.uint8)                      # 0..9
+    fine = (rng.random((509, 509)) * 10).astype(np.uint8)  # 0..9
     coarse = np.repeat(np.repeat((rng.random((61, 61)) * 6).astype(np.uint8), 8, axis=0), 8, axis=1)  # 0..5
 
     def tiled(tile: np.ndarray) -> np.ndarray:

@@ -16,10 +16,10 @@ from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 from shapely.ops import unary_union
 
 CANVAS_SIZE = 500.0
-ROAD_HALF_WIDTH = 6.5   # two 3.5 m driving lanes plus a 3 m parking strip on each side
-LANE_OFFSET = 1.75      # centre of a driving lane from the road centre line
+ROAD_HALF_WIDTH = 6.5  # two 3.5 m driving lanes plus a 3 m parking strip on each side
+LANE_OFFSET = 1.75  # centre of a driving lane from the road centre line
 WALKWAY_WIDTH = 3.0
-CROSSING_LENGTH = 4.0   # extent of a crossing along its road
+CROSSING_LENGTH = 4.0  # extent of a crossing along its road
 COORDINATE_PRECISION = 1e-4
 
 
@@ -83,8 +83,8 @@ class Road:
 
     def area(self, half_width: float) -> Polygon:
         """The strip within ``half_width`` of the centre line (flat ends on open roads)."""
-        return self.line().buffer(half_width, cap_style='flat' if not self.closed else 'round',
-                                  join_style='round', quad_segs=8)
+        return self.line().buffer(
+            half_width, cap_style='flat' if not self.closed else 'round', join_style='round', quad_segs=8)
 
 
 @dataclass
@@ -172,8 +172,13 @@ def _build_roads(rng: np.random.Generator) -> Tuple[List[Road], dict]:
     # Diagonal side road from the west edge to avenue B.
     diag_start_y, diag_end_y = rng.uniform(85, 110), rng.uniform(150, 175)
     diagonal = _densify(np.array([[low, diag_start_y], [avenue_b_x(diag_end_y), diag_end_y]]))
-    roads = [Road('avenue_a', avenue_a), Road('avenue_b', avenue_b), Road('ring', ring, closed=True),
-             Road('spur', spur), Road('diagonal', diagonal)]
+    roads = [
+        Road('avenue_a', avenue_a),
+        Road('avenue_b', avenue_b),
+        Road('ring', ring, closed=True),
+        Road('spur', spur),
+        Road('diagonal', diagonal)
+    ]
     anchors.update(avenue_b_x=avenue_b_x, avenue_a=avenue_a, ring_box=ring_box)
     return roads, anchors
 
@@ -205,12 +210,14 @@ def _build_carparks(rng: np.random.Generator, anchors: dict) -> Tuple[List[Polyg
 
 
 def _crossing_at(road: Road, arc_length: float) -> Crossing:
-    (centre,), (heading,) = road.pose(np.array([arc_length]))
+    (centre, ), (heading, ) = road.pose(np.array([arc_length]))
     along = np.array([np.cos(heading), np.sin(heading)])
     across = np.array([-along[1], along[0]])
     half_along = 0.5 * CROSSING_LENGTH
-    corners = [centre + sa * half_along * along + sc * ROAD_HALF_WIDTH * across
-               for sa, sc in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    corners = [
+        centre + sa * half_along * along + sc * ROAD_HALF_WIDTH * across
+        for sa, sc in ((-1, -1), (1, -1), (1, 1), (-1, 1))
+    ]
     # Clip the rectangle to the road strip so it follows the road on curves.
     polygon = Polygon(corners).buffer(0.0).intersection(road.area(ROAD_HALF_WIDTH))
     return Crossing(_polygons(polygon)[0], across)
@@ -266,11 +273,17 @@ def build_layout(location: str, seed: int) -> WorldLayout:
     drivable = _on_grid(unary_union(road_areas + carparks + driveways).simplify(0.02))
     kerbside = unary_union([road.area(ROAD_HALF_WIDTH + WALKWAY_WIDTH) for road in roads])
     walkways = _polygons(_on_grid(kerbside.difference(drivable).simplify(0.02)))
-    crossings = [Crossing(polygon, crossing.across) for crossing in _build_crossings(roads, rng)
-                 for polygon in _polygons(_on_grid(crossing.polygon))[:1]]
-    return WorldLayout(location=location, roads=roads, drivable_area=MultiPolygon(_polygons(drivable)),
-                       crossings=crossings, walkways=walkways,
-                       carparks=[_polygons(_on_grid(carpark.simplify(0.02)))[0] for carpark in carparks])
+    crossings = [
+        Crossing(polygon, crossing.across) for crossing in _build_crossings(roads, rng)
+        for polygon in _polygons(_on_grid(crossing.polygon))[:1]
+    ]
+    return WorldLayout(
+        location=location,
+        roads=roads,
+        drivable_area=MultiPolygon(_polygons(drivable)),
+        crossings=crossings,
+        walkways=walkways,
+        carparks=[_polygons(_on_grid(carpark.simplify(0.02)))[0] for carpark in carparks])
 
 
 def _on_grid(geometry: shapely.Geometry) -> shapely.Geometry:
@@ -290,6 +303,9 @@ def lateral_slots(traffic_side: int) -> dict:
     """
     kerb = ROAD_HALF_WIDTH
     return dict(
-        forward_lane=-traffic_side * LANE_OFFSET, backward_lane=traffic_side * LANE_OFFSET,
-        walkway_left_inner=kerb + 0.8, walkway_left_outer=kerb + 2.2,
-        walkway_right_inner=-(kerb + 0.8), walkway_right_outer=-(kerb + 2.2))
+        forward_lane=-traffic_side * LANE_OFFSET,
+        backward_lane=traffic_side * LANE_OFFSET,
+        walkway_left_inner=kerb + 0.8,
+        walkway_left_outer=kerb + 2.2,
+        walkway_right_inner=-(kerb + 0.8),
+        walkway_right_outer=-(kerb + 2.2))

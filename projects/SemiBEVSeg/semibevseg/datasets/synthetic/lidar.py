@@ -21,9 +21,12 @@ BOX_INTENSITY = 24.0
 _elevation = np.deg2rad(np.linspace(*ELEVATION_RANGE_DEG, NUM_BEAMS))
 _azimuth = np.arange(NUM_AZIMUTHS) * (2 * np.pi / NUM_AZIMUTHS)
 # Sensor-frame unit directions, NUM_BEAMS x NUM_AZIMUTHS x 3 (x right, y forward, z up).
-SENSOR_DIRECTIONS = np.stack([np.cos(_elevation)[:, None] * np.cos(_azimuth)[None, :],
-                              np.cos(_elevation)[:, None] * np.sin(_azimuth)[None, :],
-                              np.broadcast_to(np.sin(_elevation)[:, None], (NUM_BEAMS, NUM_AZIMUTHS))], axis=-1)
+SENSOR_DIRECTIONS = np.stack([
+    np.cos(_elevation)[:, None] * np.cos(_azimuth)[None, :],
+    np.cos(_elevation)[:, None] * np.sin(_azimuth)[None, :],
+    np.broadcast_to(np.sin(_elevation)[:, None], (NUM_BEAMS, NUM_AZIMUTHS))
+],
+                             axis=-1)
 
 
 @dataclass
@@ -82,7 +85,7 @@ def cast_sweep(lidar_to_map: np.ndarray, ground: GroundRaster, boxes: Sequence[B
         owner_window[nearer] = index
         owner[:, columns] = owner_window
     valid = rng <= MAX_RANGE_M
-    beam, column = np.nonzero(valid.T)[::-1]   # azimuth-major order, like a spinning sensor
+    beam, column = np.nonzero(valid.T)[::-1]  # azimuth-major order, like a spinning sensor
     distance = rng[beam, column]
     points_sensor = SENSOR_DIRECTIONS[beam, column] * distance[:, None]
     hit_owner = owner[beam, column]

@@ -39,8 +39,7 @@ def box_from_pose(centre_xy: np.ndarray, yaw: float, size: Tuple[float, float, f
     width, length, height = size
     c, s = np.cos(yaw), np.sin(yaw)
     axes = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return Box(np.array([centre_xy[0], centre_xy[1], height / 2]), axes,
-               np.array([length / 2, width / 2, height / 2]))
+    return Box(np.array([centre_xy[0], centre_xy[1], height / 2]), axes, np.array([length / 2, width / 2, height / 2]))
 
 
 def ray_ground(origin: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -74,8 +73,8 @@ def ray_box(origin: np.ndarray, directions: np.ndarray, box: Box) -> Tuple[np.nd
         point in box coordinates.
     """
     dtype = directions.dtype
-    local_origin = ((origin - box.centre) @ box.axes).astype(dtype)     # 3
-    local_dirs = directions @ box.axes.astype(dtype)                    # N x 3
+    local_origin = ((origin - box.centre) @ box.axes).astype(dtype)  # 3
+    local_dirs = directions @ box.axes.astype(dtype)  # N x 3
     half_extents = box.half_extents.astype(dtype)
     with np.errstate(divide='ignore', invalid='ignore'):
         inverse = 1.0 / local_dirs

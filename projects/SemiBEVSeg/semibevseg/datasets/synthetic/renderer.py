@@ -47,7 +47,7 @@ class CameraRays:
         uu, vv = np.meshgrid(u, v)
         pixels = np.stack([uu, vv, np.ones_like(uu)], axis=-1).reshape(-1, 3)
         self.directions = (pixels @ np.linalg.inv(self.intrinsics).T).astype(np.float32)  # N x 3, z = 1
-        self.ray_lengths = np.linalg.norm(self.directions, axis=1)                           # N
+        self.ray_lengths = np.linalg.norm(self.directions, axis=1)  # N
 
     def region(self, rows: Tuple[int, int], cols: Tuple[int, int]) -> np.ndarray:
         """Flat pixel indices of a rendered-resolution window ``rows x cols`` (half-open ranges)."""
@@ -92,13 +92,12 @@ def _ground_homography(rays: CameraRays, rotation: np.ndarray, centre: np.ndarra
     scale_x, scale_y = rays.render_width / rays.width, rays.render_height / rays.height
     pixels = np.array([[1.0 / scale_x, 0.0, 0.5 / scale_x], [0.0, 1.0 / scale_y, 0.5 / scale_y], [0.0, 0.0, 1.0]])
     to_ground = np.array([[-centre[2], 0.0, centre[0]], [0.0, -centre[2], centre[1]], [0.0, 0.0, 1.0]])
-    to_cells = np.array([[1.0 / RASTER_RESOLUTION, 0.0, -0.5], [0.0, 1.0 / RASTER_RESOLUTION, -0.5],
-                         [0.0, 0.0, 1.0]])
+    to_cells = np.array([[1.0 / RASTER_RESOLUTION, 0.0, -0.5], [0.0, 1.0 / RASTER_RESOLUTION, -0.5], [0.0, 0.0, 1.0]])
     return to_cells @ to_ground @ rotation @ np.linalg.inv(rays.intrinsics) @ pixels
 
 
-def render_camera(rays: CameraRays, camera_to_map: np.ndarray, ground: GroundRaster,
-                  boxes: Sequence[Box], box_colours: Sequence[Tuple[int, int, int]]) -> np.ndarray:
+def render_camera(rays: CameraRays, camera_to_map: np.ndarray, ground: GroundRaster, boxes: Sequence[Box],
+                  box_colours: Sequence[Tuple[int, int, int]]) -> np.ndarray:
     """Render one camera image.
 
     Args:
@@ -113,14 +112,16 @@ def render_camera(rays: CameraRays, camera_to_map: np.ndarray, ground: GroundRas
     """
     rotation = camera_to_map[:3, :3]
     centre = camera_to_map[:3, 3]
-    down = rays.directions @ rotation[2].astype(np.float32)                  # N, map-frame z of each ray
-    depth = np.full(len(down), np.inf, dtype=np.float32)                     # N, camera depth (inf: sky)
+    down = rays.directions @ rotation[2].astype(np.float32)  # N, map-frame z of each ray
+    depth = np.full(len(down), np.inf, dtype=np.float32)  # N, camera depth (inf: sky)
     on_ground = down < 0
     depth[on_ground] = -centre[2] / down[on_ground]
-    appearance = cv2.warpPerspective(ground.appearance, _ground_homography(rays, rotation, centre),
-                                     (rays.render_width, rays.render_height),
-                                     flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
-                                     borderMode=cv2.BORDER_CONSTANT, borderValue=ground.background_appearance)
+    appearance = cv2.warpPerspective(
+        ground.appearance,
+        _ground_homography(rays, rotation, centre), (rays.render_width, rays.render_height),
+        flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=ground.background_appearance)
     colour = ground.colour_table[appearance.reshape(-1)]
     haze = np.exp(np.minimum(depth, np.float32(1e6)) * rays.ray_lengths * np.float32(-1.0 / HAZE_DISTANCE_M))
     colour *= haze[:, None]
@@ -163,8 +164,9 @@ def render_camera(rays: CameraRays, camera_to_map: np.ndarray, ground: GroundRas
 
 def encode_jpeg(image_bgr: np.ndarray) -> bytes:
     """JPEG bytes with fixed encoder settings (byte-identical output for identical pixels)."""
-    ok, buffer = cv2.imencode('.jpg', image_bgr, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY,
-                                                  cv2.IMWRITE_JPEG_OPTIMIZE, 0, cv2.IMWRITE_JPEG_PROGRESSIVE, 0])
+    ok, buffer = cv2.imencode(
+        '.jpg', image_bgr,
+        [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY, cv2.IMWRITE_JPEG_OPTIMIZE, 0, cv2.IMWRITE_JPEG_PROGRESSIVE, 0])
     if not ok:
         raise RuntimeError('cv2.imencode failed to encode a JPEG')
     return buffer.tobytes()

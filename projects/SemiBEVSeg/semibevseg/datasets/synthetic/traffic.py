@@ -17,19 +17,19 @@ from shapely.ops import unary_union
 from .catalog import BOX_SIZES
 from .layout import ROAD_HALF_WIDTH, Road, WorldLayout, lateral_slots
 
-KEYFRAME_INTERVAL_S = 0.5   # nuScenes keyframes are annotated at 2 Hz
-ANNOTATION_RANGE_M = 70.0   # objects farther than this from the ego are neither annotated nor rendered
+KEYFRAME_INTERVAL_S = 0.5  # nuScenes keyframes are annotated at 2 Hz
+ANNOTATION_RANGE_M = 70.0  # objects farther than this from the ego are neither annotated nor rendered
 EGO_ROADS = ('avenue_a', 'avenue_b', 'ring', 'diagonal')
-KERB_GAP_M = 0.2             # parked objects stand this far from the kerb
-PARKING_BEND_SPAN_M = 6.0    # no parking where the heading turns more than
+KERB_GAP_M = 0.2  # parked objects stand this far from the kerb
+PARKING_BEND_SPAN_M = 6.0  # no parking where the heading turns more than
 PARKING_MAX_BEND_RAD = 0.12  # this much within +-PARKING_BEND_SPAN_M
 
 # Parked along the strips (category, attribute, weight); cones and barriers come in groups.
 _PARKED_CHOICES = (('vehicle.car', 'vehicle.parked', 0.52), ('vehicle.truck', 'vehicle.parked', 0.1),
                    ('vehicle.trailer', 'vehicle.parked', 0.05), ('vehicle.construction', 'vehicle.parked', 0.05),
                    ('movable_object.trafficcone', None, 0.07), ('movable_object.barrier', None, 0.07),
-                   ('movable_object.debris', None, 0.03), ('vehicle.motorcycle', 'cycle.without_rider', 0.05),
-                   ('vehicle.bicycle', 'cycle.without_rider', 0.06))
+                   ('movable_object.debris', None, 0.03), ('vehicle.motorcycle', 'cycle.without_rider',
+                                                           0.05), ('vehicle.bicycle', 'cycle.without_rider', 0.06))
 _MOVING_CHOICES = (('vehicle.car', 0.6), ('vehicle.truck', 0.12), ('vehicle.bus.rigid', 0.1),
                    ('vehicle.motorcycle', 0.08), ('vehicle.emergency.police', 0.05), ('vehicle.bicycle', 0.05))
 _WALKER_CHOICES = (('human.pedestrian.adult', 0.8), ('human.pedestrian.child', 0.1),
@@ -110,13 +110,19 @@ class _SceneBuilder:
         self.blocked = unary_union(others + [c.polygon.buffer(1.0) for c in layout.crossings])
         self.parked: List[Polygon] = []
 
-    def add(self, category: str, attribute: Optional[str], size: Tuple[float, float, float],
-            arc: np.ndarray, lateral: float, backwards: bool, yaw_offset: float = 0.0) -> None:
+    def add(self,
+            category: str,
+            attribute: Optional[str],
+            size: Tuple[float, float, float],
+            arc: np.ndarray,
+            lateral: float,
+            backwards: bool,
+            yaw_offset: float = 0.0) -> None:
         """Add an object at arc positions ``arc`` (one per keyframe), facing along (or against) the road."""
         xy, heading = self.road.pose(arc, lateral)
-        self.objects.append(SceneObject(category, attribute, size, xy,
-                                        heading + (np.pi if backwards else 0.0) + yaw_offset,
-                                        np.ones(len(arc), dtype=bool)))
+        self.objects.append(
+            SceneObject(category, attribute, size, xy, heading + (np.pi if backwards else 0.0) + yaw_offset,
+                        np.ones(len(arc), dtype=bool)))
 
     def arc_valid(self, arc: np.ndarray) -> np.ndarray:
         """Whether arc positions lie on the road (always on a loop; 2 m inside the ends otherwise)."""
@@ -125,7 +131,7 @@ class _SceneBuilder:
         return (arc > 2.0) & (arc < self.road.length - 2.0)
 
     def _footprint(self, arc: float, lateral: float, length: float, width: float) -> Polygon:
-        (centre,), (heading,) = self.road.pose(np.array([arc]), lateral)
+        (centre, ), (heading, ) = self.road.pose(np.array([arc]), lateral)
         along = np.array([np.cos(heading), np.sin(heading)]) * length / 2
         across = np.array([-np.sin(heading), np.cos(heading)]) * width / 2
         return Polygon([centre + a * along + b * across for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
@@ -156,7 +162,7 @@ class _SceneBuilder:
                 # Barriers stand across their heading (nuScenes: width is the long side), so turn them.
                 is_barrier = category == 'movable_object.barrier'
                 along_extent, across_extent = (size[0], size[1]) if is_barrier else (size[1], size[0])
-                if s + along_extent > stop:   # the rest of the strip belongs to another call
+                if s + along_extent > stop:  # the rest of the strip belongs to another call
                     return
                 centre = s + along_extent / 2
                 lateral = side * (ROAD_HALF_WIDTH - KERB_GAP_M - across_extent / 2)
@@ -171,8 +177,15 @@ class _SceneBuilder:
                     queue.append(category)  # blocked here: try further along
                 s += along_extent + self.rng.uniform(0.6, 2.5)
 
-    def add_stream(self, lateral: float, speed: float, start: float, stop: float, choices: tuple,
-                   attribute: str, spacing: Tuple[float, float], first: Tuple[str, ...] = ()) -> None:
+    def add_stream(self,
+                   lateral: float,
+                   speed: float,
+                   start: float,
+                   stop: float,
+                   choices: tuple,
+                   attribute: str,
+                   spacing: Tuple[float, float],
+                   first: Tuple[str, ...] = ()) -> None:
         """Objects spaced along a lane or walkway line at ``t=0``, all moving at ``speed`` (signed, m/s)."""
         s = start
         queue = list(first)
@@ -208,8 +221,10 @@ def build_scene(index: int, layout: WorldLayout, num_keyframes: int, rng: np.ran
     speed = rng.uniform(5.0, 8.0)
     route_length = speed * times[-1]
     margin = 40.0
-    candidates = [name for name in EGO_ROADS
-                  if layout.road(name).closed or layout.road(name).length > route_length + 2 * margin + 10]
+    candidates = [
+        name for name in EGO_ROADS
+        if layout.road(name).closed or layout.road(name).length > route_length + 2 * margin + 10
+    ]
     road = layout.road(candidates[(index + int(rng.integers(len(candidates)))) % len(candidates)])
     backwards = bool(rng.random() < 0.5)
     if road.closed:
@@ -229,8 +244,8 @@ def build_scene(index: int, layout: WorldLayout, num_keyframes: int, rng: np.ran
     first, last = min(ego_arc[0], ego_arc[-1]), max(ego_arc[0], ego_arc[-1])
     # Vehicles leading (a bus among them) and following (a police car) the ego in its lane at its speed.
     for gap in (rng.uniform(14.0, 24.0), rng.uniform(34.0, 50.0), -rng.uniform(12.0, 20.0)):
-        category = ('vehicle.bus.rigid' if gap > 30 else 'vehicle.emergency.police' if gap < 0
-                    else _choose(rng, _MOVING_CHOICES)[0])
+        category = ('vehicle.bus.rigid'
+                    if gap > 30 else 'vehicle.emergency.police' if gap < 0 else _choose(rng, _MOVING_CHOICES)[0])
         size = _size(rng, category)
         arc = ego_arc + direction * gap
         builder.add(category, 'vehicle.moving', size, arc, ego_lane, backwards)
@@ -249,13 +264,19 @@ def build_scene(index: int, layout: WorldLayout, num_keyframes: int, rng: np.ran
         builder.add_parked_strip(side, mandatory_start, last + reach, mandatory)
         builder.add_parked_strip(side, first - reach, mandatory_start - 1.0, ())
     # Walkway lines: pedestrians both ways, a slower line with prams and animals, one standing line.
-    walkers = (('walkway_left_inner', 1.3, ('human.pedestrian.adult', 'animal')),
-               ('walkway_left_outer', -1.1, ('human.pedestrian.adult',)),
+    walkers = (('walkway_left_inner', 1.3, ('human.pedestrian.adult', 'animal')), ('walkway_left_outer', -1.1,
+                                                                                   ('human.pedestrian.adult', )),
                ('walkway_right_inner', -1.4, ('human.pedestrian.child', 'movable_object.pushable_pullable')),
-               ('walkway_right_outer', 0.0, ('human.pedestrian.adult',)))
+               ('walkway_right_outer', 0.0, ('human.pedestrian.adult', )))
     for line, walker_speed, leaders in walkers:
-        builder.add_stream(slots[line], walker_speed, ego_start - 20.0, last + reach, _WALKER_CHOICES,
-                           'pedestrian.moving', (6.0, 35.0), first=leaders)
+        builder.add_stream(
+            slots[line],
+            walker_speed,
+            ego_start - 20.0,
+            last + reach,
+            _WALKER_CHOICES,
+            'pedestrian.moving', (6.0, 35.0),
+            first=leaders)
         builder.add_stream(slots[line], walker_speed, first - reach, ego_start - 21.0, _WALKER_CHOICES,
                            'pedestrian.moving', (8.0, 40.0))
     objects = []
@@ -264,5 +285,5 @@ def build_scene(index: int, layout: WorldLayout, num_keyframes: int, rng: np.ran
         obj.present &= distance <= ANNOTATION_RANGE_M
         if obj.present.any():
             objects.append(obj)
-    return SceneSpec(index=index, location=layout.location, road=road.name, ego_xy=ego_xy, ego_yaw=ego_yaw,
-                     objects=objects)
+    return SceneSpec(
+        index=index, location=layout.location, road=road.name, ego_xy=ego_xy, ego_yaw=ego_yaw, objects=objects)

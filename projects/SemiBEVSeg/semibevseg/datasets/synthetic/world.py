@@ -45,8 +45,10 @@ class SyntheticWorld:
         self.config = config
         self.seed = config.seed
         self.locations = [scene_location(i) for i in range(config.num_scenes)]
-        self.layouts: Dict[str, WorldLayout] = {loc: build_layout(loc, config.seed)
-                                                for loc in dict.fromkeys(self.locations)}
+        self.layouts: Dict[str, WorldLayout] = {
+            loc: build_layout(loc, config.seed)
+            for loc in dict.fromkeys(self.locations)
+        }
         self.grounds: Dict[str, GroundRaster] = {loc: GroundRaster(layout) for loc, layout in self.layouts.items()}
         self.scenes: List[SceneSpec] = []
         self.calibrations: List[List[Calibration]] = []
@@ -97,4 +99,4 @@ def scene_location(scene_index: int) -> str:
 
 def sensor_channels() -> Tuple[str, ...]:
     """All channels in table order: six cameras, then the lidar."""
-    return CAMERA_CHANNELS + (LIDAR_CHANNEL,)
+    return CAMERA_CHANNELS + (LIDAR_CHANNEL, )

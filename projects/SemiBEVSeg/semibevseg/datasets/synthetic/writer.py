@@ -16,14 +16,14 @@ from .layout import WorldLayout
 
 MAP_EXPANSION_VERSION = '1.3'
 # Every layer list NuScenesMap reads (empty ones included) besides the geometric tables.
-_EMPTY_MAP_LAYERS = ('road_segment', 'road_block', 'lane', 'stop_line', 'road_divider', 'lane_divider',
-                     'traffic_light', 'lane_connector')
+_EMPTY_MAP_LAYERS = ('road_segment', 'road_block', 'lane', 'stop_line', 'road_divider', 'lane_divider', 'traffic_light',
+                     'lane_connector')
 _COORDINATE_DECIMALS = 4
 
 
 def make_token(seed: int, *parts: object) -> str:
     """A 32-hex-digit token, a pure function of the world seed and the record's identity."""
-    return hashlib.md5('/'.join(str(p) for p in (seed,) + parts).encode()).hexdigest()
+    return hashlib.md5('/'.join(str(p) for p in (seed, ) + parts).encode()).hexdigest()
 
 
 def atomic_write_json(path: str, obj: object) -> None:
@@ -86,18 +86,20 @@ class _MapJsonBuilder:
 
     def _ring_nodes(self, coords: Sequence[Sequence[float]]) -> List[str]:
         tokens = []
-        for x, y in list(coords)[:-1]:   # shapely repeats the first vertex at the end
+        for x, y in list(coords)[:-1]:  # shapely repeats the first vertex at the end
             token = make_token(self.seed, self.location, 'node', len(self.nodes))
-            self.nodes.append(dict(token=token, x=round(float(x), _COORDINATE_DECIMALS),
-                                   y=round(float(y), _COORDINATE_DECIMALS)))
+            self.nodes.append(
+                dict(token=token, x=round(float(x), _COORDINATE_DECIMALS), y=round(float(y), _COORDINATE_DECIMALS)))
             tokens.append(token)
         return tokens
 
     def add_polygon(self, polygon: Polygon) -> str:
         token = make_token(self.seed, self.location, 'polygon', len(self.polygons))
-        self.polygons.append(dict(
-            token=token, exterior_node_tokens=self._ring_nodes(polygon.exterior.coords),
-            holes=[dict(node_tokens=self._ring_nodes(ring.coords)) for ring in polygon.interiors]))
+        self.polygons.append(
+            dict(
+                token=token,
+                exterior_node_tokens=self._ring_nodes(polygon.exterior.coords),
+                holes=[dict(node_tokens=self._ring_nodes(ring.coords)) for ring in polygon.interiors]))
         return token
 
 
@@ -108,17 +110,28 @@ def map_expansion_json(layout: WorldLayout, seed: int) -> dict:
     def record(layer: str, index: int, **fields: object) -> dict:
         return dict(token=make_token(seed, layout.location, layer, index), **fields)
 
-    drivable = [record('drivable_area', 0,
-                       polygon_tokens=[builder.add_polygon(p) for p in layout.drivable_area.geoms])]
-    crossings = [record('ped_crossing', i, polygon_token=builder.add_polygon(c.polygon), road_segment_token='')
-                 for i, c in enumerate(layout.crossings)]
+    drivable = [record('drivable_area', 0, polygon_tokens=[builder.add_polygon(p) for p in layout.drivable_area.geoms])]
+    crossings = [
+        record('ped_crossing', i, polygon_token=builder.add_polygon(c.polygon), road_segment_token='')
+        for i, c in enumerate(layout.crossings)
+    ]
     walkways = [record('walkway', i, polygon_token=builder.add_polygon(p)) for i, p in enumerate(layout.walkways)]
-    carparks = [record('carpark_area', i, polygon_token=builder.add_polygon(p), orientation=0.0,
-                       road_block_token='') for i, p in enumerate(layout.carparks)]
-    content = dict(version=MAP_EXPANSION_VERSION, canvas_edge=list(layout.canvas_edge),
-                   polygon=builder.polygons, line=[], node=builder.nodes, drivable_area=drivable,
-                   ped_crossing=crossings, walkway=walkways, carpark_area=carparks,
-                   arcline_path_3={}, connectivity={})
+    carparks = [
+        record('carpark_area', i, polygon_token=builder.add_polygon(p), orientation=0.0, road_block_token='')
+        for i, p in enumerate(layout.carparks)
+    ]
+    content = dict(
+        version=MAP_EXPANSION_VERSION,
+        canvas_edge=list(layout.canvas_edge),
+        polygon=builder.polygons,
+        line=[],
+        node=builder.nodes,
+        drivable_area=drivable,
+        ped_crossing=crossings,
+        walkway=walkways,
+        carpark_area=carparks,
+        arcline_path_3={},
+        connectivity={})
     for layer in _EMPTY_MAP_LAYERS:
         content[layer] = []
     return content

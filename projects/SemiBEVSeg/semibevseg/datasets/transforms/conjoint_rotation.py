@@ -13,7 +13,9 @@ from ...structures import BEVGrid, check_intrinsics, homography_to_cv2, rotate_b
 BORDER_MODES = {'replicate': cv2.BORDER_REPLICATE, 'zero': cv2.BORDER_CONSTANT, 'reflect': cv2.BORDER_REFLECT}
 
 
-def warp_image_by_yaw(img: np.ndarray, cam2img: np.ndarray, alpha: float,
+def warp_image_by_yaw(img: np.ndarray,
+                      cam2img: np.ndarray,
+                      alpha: float,
                       border_mode: str = 'replicate') -> Tuple[np.ndarray, np.ndarray]:
     """Image seen by the camera yawed by ``alpha`` about its own y axis (same K).
 
@@ -29,15 +31,18 @@ def warp_image_by_yaw(img: np.ndarray, cam2img: np.ndarray, alpha: float,
     """
     homography = yaw_homography(cam2img, alpha)
     height, width = img.shape[:2]
-    warped = cv2.warpPerspective(img, homography_to_cv2(homography), (width, height), flags=cv2.INTER_LINEAR,
-                                 borderMode=BORDER_MODES[border_mode], borderValue=0)
+    warped = cv2.warpPerspective(
+        img,
+        homography_to_cv2(homography), (width, height),
+        flags=cv2.INTER_LINEAR,
+        borderMode=BORDER_MODES[border_mode],
+        borderValue=0)
     if warped.ndim < img.ndim:  # cv2 drops a trailing channel axis of size 1
         warped = warped[..., None]
     return warped, homography
 
 
-def rescale_homography(homography: np.ndarray, from_shape: Tuple[int, int],
-                       to_shape: Tuple[int, int]) -> np.ndarray:
+def rescale_homography(homography: np.ndarray, from_shape: Tuple[int, int], to_shape: Tuple[int, int]) -> np.ndarray:
     """A pixel homography of a ``from_shape`` image expressed in the pixels of the same image resized.
 
     A resize scales continuous pixels by ``S = diag(W' / W, H' / H, 1)`` (and ``K`` to ``S K``), so
@@ -84,7 +89,10 @@ class ConjointRotation(BaseTransform):
         bev_grid: Grid of the BEV label (:class:`BEVGrid` keyword arguments).
     """
 
-    def __init__(self, alpha_max: float = 35.0, prob: float = 0.5, border_mode: str = 'replicate',
+    def __init__(self,
+                 alpha_max: float = 35.0,
+                 prob: float = 0.5,
+                 border_mode: str = 'replicate',
                  bev_grid: dict = dict()) -> None:
         if not 0.0 <= prob <= 1.0:
             raise ValueError(f'ConjointRotation prob must lie in [0, 1], got {prob}')
@@ -114,17 +122,14 @@ class ConjointRotation(BaseTransform):
             results['conjoint_rotation_homography'] = np.eye(3)
             return results
         check_intrinsics(results['cam2img'], name=f"cam2img of {results.get('img_path', 'a sample')}")
-        results['img'], homography = warp_image_by_yaw(results['img'], results['cam2img'], alpha,
-                                                       self.border_mode)
+        results['img'], homography = warp_image_by_yaw(results['img'], results['cam2img'], alpha, self.border_mode)
         if 'gt_bev_seg' in results:
             labels, valid = results['gt_bev_seg'], results.get('gt_bev_valid')
             if valid is None or labels.shape[1:] != self.bev_grid.shape or valid.shape != self.bev_grid.shape:
-                raise ValueError(
-                    f"ConjointRotation expects gt_bev_seg C x {self.bev_grid.shape} and gt_bev_valid "
-                    f"{self.bev_grid.shape} for {results.get('img_path', 'a sample')}, got "
-                    f"{labels.shape} and {None if valid is None else valid.shape}")
-            results['gt_bev_seg'], results['gt_bev_valid'] = rotate_bev_label(labels, valid, alpha,
-                                                                               self.bev_grid)
+                raise ValueError(f"ConjointRotation expects gt_bev_seg C x {self.bev_grid.shape} and gt_bev_valid "
+                                 f"{self.bev_grid.shape} for {results.get('img_path', 'a sample')}, got "
+                                 f"{labels.shape} and {None if valid is None else valid.shape}")
+            results['gt_bev_seg'], results['gt_bev_valid'] = rotate_bev_label(labels, valid, alpha, self.bev_grid)
         elif results.get('is_labeled', False):
             raise KeyError(f"ConjointRotation got a labeled sample without gt_bev_seg "
                            f"({results.get('img_path', 'unknown image')}): load the BEV label before it")

@@ -4,8 +4,8 @@ from typing import Optional
 import mmcv
 import numpy as np
 from mmcv.transforms import BaseTransform
-from mmengine.fileio import get
 from mmdet3d.registry import TRANSFORMS
+from mmengine.fileio import get
 
 from ...structures import check_intrinsics
 
@@ -40,7 +40,9 @@ class LoadBEVImage(BaseTransform):
         backend_args: mmengine file backend arguments.
     """
 
-    def __init__(self, color_type: str = 'color', imdecode_backend: str = 'cv2',
+    def __init__(self,
+                 color_type: str = 'color',
+                 imdecode_backend: str = 'cv2',
                  backend_args: Optional[dict] = None) -> None:
         self.color_type = color_type
         self.imdecode_backend = imdecode_backend

@@ -4,8 +4,8 @@ from typing import Dict, Optional
 import cv2
 import numpy as np
 from mmcv.transforms import BaseTransform
-from mmengine.fileio import get
 from mmdet3d.registry import TRANSFORMS
+from mmengine.fileio import get
 
 from ...structures import INVALID_BIT, BEVGrid, decode_bev_label
 

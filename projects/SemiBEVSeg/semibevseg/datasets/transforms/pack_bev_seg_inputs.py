@@ -4,9 +4,9 @@ from typing import Sequence
 import numpy as np
 import torch
 from mmcv.transforms import BaseTransform
-from mmengine.structures import PixelData
 from mmdet3d.registry import TRANSFORMS
 from mmdet3d.structures import Det3DDataSample
+from mmengine.structures import PixelData
 
 DEFAULT_META_KEYS = ('cam2img', 'img_shape', 'ori_shape', 'img_path', 'sample_data_token', 'scene_name',
                      'keyframe_index', 'is_labeled', 'camera')

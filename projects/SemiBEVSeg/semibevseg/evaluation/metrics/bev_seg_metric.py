@@ -38,9 +38,12 @@ class BEVSegMetric(BaseMetric):
 
     default_prefix: Optional[str] = None
 
-    def __init__(self, threshold: Optional[float] = 0.5,
-                 depth_ranges: Optional[Dict[str, Tuple[float, float]]] = None, bev_grid: dict = dict(),
-                 class_names: Sequence[str] = BEV_CLASSES, collect_device: str = 'cpu',
+    def __init__(self,
+                 threshold: Optional[float] = 0.5,
+                 depth_ranges: Optional[Dict[str, Tuple[float, float]]] = None,
+                 bev_grid: dict = dict(),
+                 class_names: Sequence[str] = BEV_CLASSES,
+                 collect_device: str = 'cpu',
                  prefix: Optional[str] = None) -> None:
         super().__init__(collect_device=collect_device, prefix=prefix)
         self.threshold = threshold
@@ -110,7 +113,7 @@ class BEVSegMetric(BaseMetric):
 
     def format_table(self, table: List[Tuple[str, np.ndarray, float]]) -> str:
         """Per-class IoU (%) table, one column per depth range; ``-`` marks classes without ground truth."""
-        width = max(len(name) for name in self.class_names + ('mIoU',))
+        width = max(len(name) for name in self.class_names + ('mIoU', ))
         header = f'{"class":<{width}} ' + ' '.join(f'{name:>8}' for name, _, _ in table)
         lines = ['BEV segmentation IoU (%)', header, '-' * len(header)]
 

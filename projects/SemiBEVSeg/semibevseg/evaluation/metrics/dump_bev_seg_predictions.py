@@ -62,7 +62,10 @@ class DumpBEVSegPredictions(BaseMetric):
     FORMAT = 'semibevseg-bev-predictions-v1'
     default_prefix: Optional[str] = None
 
-    def __init__(self, out_file_path: str, with_probs: bool = False, class_names: Optional[Sequence[str]] = None,
+    def __init__(self,
+                 out_file_path: str,
+                 with_probs: bool = False,
+                 class_names: Optional[Sequence[str]] = None,
                  collect_device: str = 'cpu') -> None:
         super().__init__(collect_device=collect_device)
         if not str(out_file_path).endswith(PICKLE_SUFFIXES):
@@ -80,8 +83,8 @@ class DumpBEVSegPredictions(BaseMetric):
                                  'pred_bev_seg; the model must be a BEV segmentor in predict mode')
             pred = sample['pred_bev_seg']
             label = _numpy(_field(pred, 'label')).astype(bool)
-            item = dict(img_path=sample.get('img_path'), pred_label=np.packbits(label, axis=None),
-                        pred_label_shape=label.shape)
+            item = dict(
+                img_path=sample.get('img_path'), pred_label=np.packbits(label, axis=None), pred_label_shape=label.shape)
             for key in ('sample_data_token', 'sample_idx', 'cam2img'):
                 if sample.get(key) is not None:
                     item[key] = sample[key]

@@ -9,8 +9,8 @@ The checkpoint may be a local file, an http(s) URL or a ``torchvision://resnet50
 import re
 from typing import Dict, Optional
 
-from mmdet.models.backbones import ResNet
 from mmdet3d.registry import MODELS
+from mmdet.models.backbones import ResNet
 from mmengine.logging import print_log
 from mmengine.runner import CheckpointLoader
 from torch import nn
@@ -37,9 +37,11 @@ class GroupNormResNet(ResNet):
         **kwargs: Everything else of ``mmdet.ResNet`` (depth, out_indices, frozen_stages, ...).
     """
 
-    def __init__(self, stem_norm_cfg: dict = dict(type='BN', requires_grad=True),
+    def __init__(self,
+                 stem_norm_cfg: dict = dict(type='BN', requires_grad=True),
                  norm_cfg: dict = dict(type='GN', num_groups=16, requires_grad=True),
-                 bn_checkpoint: Optional[str] = None, **kwargs) -> None:
+                 bn_checkpoint: Optional[str] = None,
+                 **kwargs) -> None:
         # _make_stem_layer runs inside ResNet.__init__, so the stem norm must be known before it.
         self.stem_norm_cfg = stem_norm_cfg
         self.bn_checkpoint = bn_checkpoint
@@ -95,9 +97,12 @@ class GroupNormResNet(ResNet):
         used = {_bn_name(key) for key in loaded} | set(loaded)
         # Statistics of BN layers that became GroupNorm have no counterpart; the classifier is not used.
         group_norms = {_bn_name(name + '.') for name, m in self.named_modules() if isinstance(m, nn.GroupNorm)}
-        unexpected = sorted(key for key in source if key not in used and not key.startswith('fc.') and
-                            key.rsplit('.', 1)[0] + '.' not in group_norms)
+        unexpected = sorted(
+            key for key in source
+            if key not in used and not key.startswith('fc.') and key.rsplit('.', 1)[0] + '.' not in group_norms)
         self.load_state_dict(loaded, strict=False)
-        print_log(f'GroupNormResNet: loaded {len(loaded)} tensors from {spec} ({path}); missing {missing}; '
-                  f'unused {unexpected}', logger='current')
+        print_log(
+            f'GroupNormResNet: loaded {len(loaded)} tensors from {spec} ({path}); missing {missing}; '
+            f'unused {unexpected}',
+            logger='current')
         return dict(missing=missing, unexpected=unexpected)

@@ -89,9 +89,8 @@ def url_of(spec: str) -> Optional[str]:
     if spec.startswith(TORCHVISION_PREFIX):
         name = spec[len(TORCHVISION_PREFIX):]
         if name not in TORCHVISION_URLS:
-            raise PretrainedWeightsError(
-                f'unknown torchvision checkpoint {spec!r}; known: '
-                + ', '.join(TORCHVISION_PREFIX + known for known in sorted(TORCHVISION_URLS)))
+            raise PretrainedWeightsError(f'unknown torchvision checkpoint {spec!r}; known: ' +
+                                         ', '.join(TORCHVISION_PREFIX + known for known in sorted(TORCHVISION_URLS)))
         return TORCHVISION_URLS[name]
     if spec.startswith(('http://', 'https://')):
         return spec

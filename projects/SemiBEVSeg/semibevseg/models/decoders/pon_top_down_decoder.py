@@ -38,8 +38,9 @@ class UpsamplingBottleneck(nn.Module):
         self.relu = nn.ReLU(inplace=True)
         self.shortcut = None
         if upsample or in_channels != out_channels:
-            conv = (nn.ConvTranspose2d(in_channels, out_channels, 2, stride=2, bias=False) if upsample else
-                    nn.Conv2d(in_channels, out_channels, 1, bias=False))
+            conv = (
+                nn.ConvTranspose2d(in_channels, out_channels, 2, stride=2, bias=False) if upsample else nn.Conv2d(
+                    in_channels, out_channels, 1, bias=False))
             self.shortcut = nn.Sequential(conv, build_norm_layer(norm_cfg, out_channels)[1])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -67,7 +68,10 @@ class PONTopDownDecoder(BaseModule):
         init_cfg: mmengine initialisation config.
     """
 
-    def __init__(self, in_channels: int = 64, channels: int = 128, num_blocks: Sequence[int] = (4, 4),
+    def __init__(self,
+                 in_channels: int = 64,
+                 channels: int = 128,
+                 num_blocks: Sequence[int] = (4, 4),
                  upsample: Sequence[bool] = (False, True),
                  norm_cfg: dict = dict(type='GN', num_groups=16, requires_grad=True),
                  init_cfg: Optional[dict] = None) -> None:

@@ -26,7 +26,9 @@ class DiceBEVHead(BaseModule):
         init_cfg: mmengine initialisation config.
     """
 
-    def __init__(self, in_channels: int = 256, num_classes: int = NUM_BEV_CLASSES,
+    def __init__(self,
+                 in_channels: int = 256,
+                 num_classes: int = NUM_BEV_CLASSES,
                  class_priors: Optional[Union[str, float, Sequence[float]]] = None,
                  loss: Union[dict, Sequence[dict]] = dict(type='BEVDiceLoss', use_valid_mask=True),
                  init_cfg: Optional[dict] = None) -> None:

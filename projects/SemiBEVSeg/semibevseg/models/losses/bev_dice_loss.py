@@ -18,7 +18,10 @@ class BEVDiceLoss(nn.Module):
         loss_name: Key of the loss in the loss dict.
     """
 
-    def __init__(self, use_valid_mask: bool = True, eps: float = 1e-5, loss_weight: float = 1.0,
+    def __init__(self,
+                 use_valid_mask: bool = True,
+                 eps: float = 1e-5,
+                 loss_weight: float = 1.0,
                  loss_name: str = 'loss_dice') -> None:
         super().__init__()
         self.use_valid_mask = use_valid_mask
@@ -26,8 +29,7 @@ class BEVDiceLoss(nn.Module):
         self.loss_weight = loss_weight
         self.loss_name = loss_name
 
-    def forward(self, logits: torch.Tensor, labels: torch.Tensor,
-                valid: Optional[torch.Tensor] = None) -> torch.Tensor:
+    def forward(self, logits: torch.Tensor, labels: torch.Tensor, valid: Optional[torch.Tensor] = None) -> torch.Tensor:
         """Loss of a batch.
 
         Args:

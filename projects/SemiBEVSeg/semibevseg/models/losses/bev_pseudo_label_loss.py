@@ -38,8 +38,13 @@ class BEVPseudoLabelLoss(nn.Module):
         loss_name: Key of the loss in the loss dict.
     """
 
-    def __init__(self, threshold: float = 0.5, confidence_threshold: float = 0.0, criterion: str = 'bce',
-                 eps: float = 1e-5, loss_weight: float = 1.0, loss_name: str = 'loss_pseudo_label') -> None:
+    def __init__(self,
+                 threshold: float = 0.5,
+                 confidence_threshold: float = 0.0,
+                 criterion: str = 'bce',
+                 eps: float = 1e-5,
+                 loss_weight: float = 1.0,
+                 loss_name: str = 'loss_pseudo_label') -> None:
         super().__init__()
         if not 0.0 < threshold < 1.0:
             raise ValueError(f'BEVPseudoLabelLoss.threshold must lie in (0, 1), got {threshold}')
@@ -62,7 +67,9 @@ class BEVPseudoLabelLoss(nn.Module):
         confident = torch.maximum(target_probs, 1 - target_probs) >= self.confidence_threshold
         return labels, confident
 
-    def forward(self, logits: torch.Tensor, target_probs: torch.Tensor,
+    def forward(self,
+                logits: torch.Tensor,
+                target_probs: torch.Tensor,
                 weight: Optional[torch.Tensor] = None) -> torch.Tensor:
         """Loss of a batch.
 

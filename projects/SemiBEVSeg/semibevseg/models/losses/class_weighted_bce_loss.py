@@ -37,16 +37,18 @@ class ClassWeightedBCELoss(nn.Module):
         loss_name: Key of the loss in the loss dict.
     """
 
-    def __init__(self, class_weights: Sequence[float] = PON_NUSCENES_CLASS_WEIGHTS, uncertainty_weight: float = 0.0,
-                 loss_weight: float = 1.0, loss_name: str = 'loss_bce') -> None:
+    def __init__(self,
+                 class_weights: Sequence[float] = PON_NUSCENES_CLASS_WEIGHTS,
+                 uncertainty_weight: float = 0.0,
+                 loss_weight: float = 1.0,
+                 loss_name: str = 'loss_bce') -> None:
         super().__init__()
         self.register_buffer('class_weights', torch.tensor(class_weights, dtype=torch.float32), persistent=False)
         self.uncertainty_weight = uncertainty_weight
         self.loss_weight = loss_weight
         self.loss_name = loss_name
 
-    def forward(self, logits: torch.Tensor, labels: torch.Tensor,
-                valid: Optional[torch.Tensor] = None) -> torch.Tensor:
+    def forward(self, logits: torch.Tensor, labels: torch.Tensor, valid: Optional[torch.Tensor] = None) -> torch.Tensor:
         """Loss of a batch.
 
         Args:
@@ -71,7 +73,7 @@ class ClassWeightedBCELoss(nn.Module):
             if invalid.any():
                 selected = logits[invalid]
                 # -H(p) = p log p + (1 - p) log(1 - p), written with logsigmoid for stability.
-                negative_entropy = (selected.sigmoid() * F.logsigmoid(selected) +
-                                    (-selected).sigmoid() * F.logsigmoid(-selected))
+                negative_entropy = (
+                    selected.sigmoid() * F.logsigmoid(selected) + (-selected).sigmoid() * F.logsigmoid(-selected))
                 loss = loss + self.uncertainty_weight * (1 + negative_entropy.mean() / math.log(2))
         return loss

@@ -37,8 +37,12 @@ class PONOccupancyLoss(nn.Module):
         loss_name: Key of the loss in the loss dict.
     """
 
-    def __init__(self, class_priors: Union[str, Sequence[float]] = 'nuscenes', weight_mode: str = 'sqrt_inverse',
-                 xent_weight: float = 1.0, uncert_weight: float = 0.001, loss_weight: float = 1.0,
+    def __init__(self,
+                 class_priors: Union[str, Sequence[float]] = 'nuscenes',
+                 weight_mode: str = 'sqrt_inverse',
+                 xent_weight: float = 1.0,
+                 uncert_weight: float = 0.001,
+                 loss_weight: float = 1.0,
                  loss_name: str = 'loss_pon') -> None:
         super().__init__()
         if isinstance(class_priors, str):
@@ -50,8 +54,11 @@ class PONOccupancyLoss(nn.Module):
             raise ValueError(f'PONOccupancyLoss.class_priors must be probabilities in (0, 1), got {priors.tolist()}')
         if weight_mode not in WEIGHT_MODES:
             raise ValueError(f'PONOccupancyLoss.weight_mode must be one of {WEIGHT_MODES}, got {weight_mode!r}')
-        weights = {'sqrt_inverse': priors.reciprocal().sqrt(), 'inverse': priors.reciprocal(),
-                   'equal': torch.ones_like(priors)}[weight_mode]
+        weights = {
+            'sqrt_inverse': priors.reciprocal().sqrt(),
+            'inverse': priors.reciprocal(),
+            'equal': torch.ones_like(priors)
+        }[weight_mode]
         self.register_buffer('class_priors', priors, persistent=False)
         self.register_buffer('positive_weights', weights, persistent=False)
         self.weight_mode = weight_mode
@@ -60,8 +67,7 @@ class PONOccupancyLoss(nn.Module):
         self.loss_weight = loss_weight
         self.loss_name = loss_name
 
-    def forward(self, logits: torch.Tensor, labels: torch.Tensor,
-                valid: Optional[torch.Tensor] = None) -> torch.Tensor:
+    def forward(self, logits: torch.Tensor, labels: torch.Tensor, valid: Optional[torch.Tensor] = None) -> torch.Tensor:
         """Loss of a batch.
 
         Args:

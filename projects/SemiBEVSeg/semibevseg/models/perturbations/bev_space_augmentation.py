@@ -27,7 +27,10 @@ class BEVSpaceAugmentation(nn.Module):
         bev_grid: Extents of the BEV grid (:class:`BEVGrid` keywords); any resolution of them works.
     """
 
-    def __init__(self, rotate_range: float = 0.0, rotate_prob: float = 0.5, flip_prob: float = 0.0,
+    def __init__(self,
+                 rotate_range: float = 0.0,
+                 rotate_prob: float = 0.5,
+                 flip_prob: float = 0.0,
                  bev_grid: dict = dict()) -> None:
         super().__init__()
         for name, value in (('rotate_prob', rotate_prob), ('flip_prob', flip_prob)):
@@ -50,7 +53,9 @@ class BEVSpaceAugmentation(nn.Module):
         mirror[:, 0] = torch.where(flip, -1.0, 1.0)
         return mirror[:, :, None] * matrices
 
-    def warp(self, bev: torch.Tensor, matrices: torch.Tensor,
+    def warp(self,
+             bev: torch.Tensor,
+             matrices: torch.Tensor,
              mode: str = 'bilinear') -> Tuple[torch.Tensor, torch.Tensor]:
         """Resample ``B x C x Z x X`` maps into the augmented frame.
 

@@ -35,8 +35,13 @@ class ColourJitterPerturbation(BasePerturbation):
         channel_order: ``'rgb'`` (preprocessor with ``bgr_to_rgb=True``) or ``'bgr'``.
     """
 
-    def __init__(self, brightness: float = 0.4, contrast: float = 0.4, saturation: float = 0.4, hue: float = 0.1,
-                 mean: Sequence[float] = (123.675, 116.28, 103.53), std: Sequence[float] = (58.395, 57.12, 57.375),
+    def __init__(self,
+                 brightness: float = 0.4,
+                 contrast: float = 0.4,
+                 saturation: float = 0.4,
+                 hue: float = 0.1,
+                 mean: Sequence[float] = (123.675, 116.28, 103.53),
+                 std: Sequence[float] = (58.395, 57.12, 57.375),
                  channel_order: str = 'rgb') -> None:
         super().__init__()
         for name, value, high in (('brightness', brightness, 1.0), ('contrast', contrast, 1.0),
@@ -53,8 +58,8 @@ class ColourJitterPerturbation(BasePerturbation):
         self.register_buffer('std', torch.tensor(std, dtype=torch.float32).view(1, 3, 1, 1), persistent=False)
         order = slice(None) if channel_order == 'rgb' else slice(None, None, -1)
         rgb_to_yiq = torch.tensor(_RGB_TO_YIQ, dtype=torch.float32)
-        self.register_buffer('luma', torch.tensor(_LUMA_RGB, dtype=torch.float32)[order].view(1, 3, 1, 1),
-                             persistent=False)
+        self.register_buffer(
+            'luma', torch.tensor(_LUMA_RGB, dtype=torch.float32)[order].view(1, 3, 1, 1), persistent=False)
         self.register_buffer('to_yiq', rgb_to_yiq[:, order], persistent=False)
         self.register_buffer('from_yiq', torch.linalg.inv(rgb_to_yiq)[order, :], persistent=False)
 

@@ -36,7 +36,7 @@ class GaussianBlurPerturbation(BasePerturbation):
     def kernels(self, sigma: torch.Tensor, radius: int) -> torch.Tensor:
         """``B x (2 radius + 1)`` normalised 1-D Gaussian kernels of per-image ``sigma`` (``B``)."""
         offsets = torch.arange(-radius, radius + 1, device=sigma.device, dtype=sigma.dtype)
-        weights = torch.exp(-0.5 * (offsets[None] / sigma[:, None]) ** 2)
+        weights = torch.exp(-0.5 * (offsets[None] / sigma[:, None])**2)
         return weights / weights.sum(1, keepdim=True)
 
     def forward(self, imgs: torch.Tensor, cam2img: torch.Tensor,
@@ -50,9 +50,9 @@ class GaussianBlurPerturbation(BasePerturbation):
         kernel = self.kernels(sigma, radius).repeat_interleave(channels, 0)  # (B C) x k
         size = 2 * radius + 1
         flat = imgs.reshape(1, batch * channels, height, width)
-        flat = F.conv2d(F.pad(flat, (radius, radius, 0, 0), mode='reflect'), kernel.view(-1, 1, 1, size),
-                        groups=batch * channels)
-        flat = F.conv2d(F.pad(flat, (0, 0, radius, radius), mode='reflect'), kernel.view(-1, 1, size, 1),
-                        groups=batch * channels)
+        flat = F.conv2d(
+            F.pad(flat, (radius, radius, 0, 0), mode='reflect'), kernel.view(-1, 1, 1, size), groups=batch * channels)
+        flat = F.conv2d(
+            F.pad(flat, (0, 0, radius, radius), mode='reflect'), kernel.view(-1, 1, size, 1), groups=batch * channels)
         chosen = (torch.rand(batch, device=imgs.device) < self.prob).view(-1, 1, 1, 1)
         return torch.where(chosen, flat.view_as(imgs), imgs), cam2img.clone()

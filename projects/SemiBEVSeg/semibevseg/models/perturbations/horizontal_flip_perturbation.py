@@ -25,7 +25,7 @@ class HorizontalFlipPerturbation(BasePerturbation):
             raise ValueError(f'HorizontalFlipPerturbation: the batch is padded to width {width} but the images '
                              f'are {img_shape[1]} wide; use pad_size_divisor=1 so that flipping the batch '
                              'flips each image')
-        return torch.flip(imgs, dims=(-1,)), flip_intrinsics(cam2img, width)
+        return torch.flip(imgs, dims=(-1, )), flip_intrinsics(cam2img, width)
 
     def align_to_student(self, bev: torch.Tensor) -> torch.Tensor:
         """Mirror ``B x C x Z x X`` about the camera's optical axis."""

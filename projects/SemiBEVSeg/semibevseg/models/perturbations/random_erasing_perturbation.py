@@ -25,8 +25,11 @@ class RandomErasingPerturbation(BasePerturbation):
         fill: Value written into the normalised image (0 is the data preprocessor's mean colour).
     """
 
-    def __init__(self, prob: float = 0.5, area_range: Tuple[float, float] = (0.02, 0.4),
-                 aspect_range: Tuple[float, float] = (0.3, 1 / 0.3), fill: float = 0.0) -> None:
+    def __init__(self,
+                 prob: float = 0.5,
+                 area_range: Tuple[float, float] = (0.02, 0.4),
+                 aspect_range: Tuple[float, float] = (0.3, 1 / 0.3),
+                 fill: float = 0.0) -> None:
         super().__init__()
         if not 0.0 <= prob <= 1.0:
             raise ValueError(f'RandomErasingPerturbation.prob must lie in [0, 1], got {prob}')

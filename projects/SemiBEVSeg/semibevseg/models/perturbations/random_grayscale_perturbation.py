@@ -22,8 +22,11 @@ class RandomGrayscalePerturbation(BasePerturbation):
         channel_order: ``'rgb'`` (preprocessor with ``bgr_to_rgb=True``) or ``'bgr'``.
     """
 
-    def __init__(self, prob: float = 0.2, mean: Sequence[float] = (123.675, 116.28, 103.53),
-                 std: Sequence[float] = (58.395, 57.12, 57.375), channel_order: str = 'rgb') -> None:
+    def __init__(self,
+                 prob: float = 0.2,
+                 mean: Sequence[float] = (123.675, 116.28, 103.53),
+                 std: Sequence[float] = (58.395, 57.12, 57.375),
+                 channel_order: str = 'rgb') -> None:
         super().__init__()
         if not 0.0 <= prob <= 1.0:
             raise ValueError(f'RandomGrayscalePerturbation.prob must lie in [0, 1], got {prob}')

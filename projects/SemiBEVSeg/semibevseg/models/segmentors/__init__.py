@@ -6,6 +6,5 @@ from .two_network_segmentor import TwoNetworkSegmentor
 from .unimatch_segmentor import UniMatchSegmentor
 
 __all__ = [
-    'BEVSegmentor', 'CPSSegmentor', 'PiModelSegmentor', 'SemiBEVSegmentor', 'TwoNetworkSegmentor',
-    'UniMatchSegmentor'
+    'BEVSegmentor', 'CPSSegmentor', 'PiModelSegmentor', 'SemiBEVSegmentor', 'TwoNetworkSegmentor', 'UniMatchSegmentor'
 ]

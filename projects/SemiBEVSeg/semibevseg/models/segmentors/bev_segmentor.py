@@ -35,9 +35,16 @@ class BEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
         init_cfg: mmengine initialisation config.
     """
 
-    def __init__(self, backbone: dict, neck: dict, view_transformer: dict, decoder: dict, head: dict,
-                 data_preprocessor: Optional[dict] = None, test_cfg: Optional[dict] = None,
-                 channels_last: bool = False, init_cfg: Optional[dict] = None) -> None:
+    def __init__(self,
+                 backbone: dict,
+                 neck: dict,
+                 view_transformer: dict,
+                 decoder: dict,
+                 head: dict,
+                 data_preprocessor: Optional[dict] = None,
+                 test_cfg: Optional[dict] = None,
+                 channels_last: bool = False,
+                 init_cfg: Optional[dict] = None) -> None:
         super().__init__(data_preprocessor=data_preprocessor, init_cfg=init_cfg)
         self.backbone = MODELS.build(backbone)
         self.neck = MODELS.build(neck)
@@ -54,8 +61,8 @@ class BEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
         """``B x 3 x H x W`` normalised images -> FPN levels, finest first, each ``B x C x H_l x W_l``."""
         return list(self.neck(self.backbone(imgs.contiguous(memory_format=self.memory_format))))
 
-    def extract_bev_feature(self, imgs: torch.Tensor, cam2img: torch.Tensor,
-                            img_shape: Tuple[int, int]) -> torch.Tensor:
+    def extract_bev_feature(self, imgs: torch.Tensor, cam2img: torch.Tensor, img_shape: Tuple[int,
+                                                                                              int]) -> torch.Tensor:
         """Images + intrinsics -> ``B x 64 x 98 x 100`` BEV feature.
 
         Args:
@@ -74,16 +81,16 @@ class BEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
         """
         return self.head(self.decoder(bev_feature.contiguous(memory_format=self.memory_format))).float()
 
-    def forward_bev(self, imgs: torch.Tensor, cam2img: torch.Tensor,
-                    img_shape: Tuple[int, int]) -> Dict[str, torch.Tensor]:
+    def forward_bev(self, imgs: torch.Tensor, cam2img: torch.Tensor, img_shape: Tuple[int,
+                                                                                      int]) -> Dict[str, torch.Tensor]:
         """Both outputs of one pass: ``dict(bev_feature=B x 64 x 98 x 100, logits=B x 14 x 196 x 200)``."""
         bev_feature = self.extract_bev_feature(imgs, cam2img, img_shape)
         return dict(bev_feature=bev_feature, logits=self.decode_bev(bev_feature))
 
     # ------------------------------------------------------------------------------------- sample fields
     @staticmethod
-    def camera_inputs(data_samples: SampleList, device: Union[str, torch.device] = 'cpu'
-                      ) -> Tuple[torch.Tensor, Tuple[int, int]]:
+    def camera_inputs(data_samples: SampleList,
+                      device: Union[str, torch.device] = 'cpu') -> Tuple[torch.Tensor, Tuple[int, int]]:
         """``cam2img`` (``B x 3 x 3`` float32) and the common ``img_shape`` from the samples' metainfo.
 
         Raises:
@@ -118,7 +125,9 @@ class BEVSegmentor(NonFiniteLossGuardMixin, BaseModel):
         return torch.stack(labels), torch.stack(valid)
 
     # ---------------------------------------------------------------------------------------------- modes
-    def forward(self, inputs: Dict[str, torch.Tensor], data_samples: Optional[SampleList] = None,
+    def forward(self,
+                inputs: Dict[str, torch.Tensor],
+                data_samples: Optional[SampleList] = None,
                 mode: str = 'tensor') -> Union[Dict[str, torch.Tensor], SampleList, torch.Tensor]:
         """mmengine entry point.
 

@@ -62,13 +62,19 @@ class CPSSegmentor(TwoNetworkSegmentor):
 
     network_names = ('network_1', 'network_2')
 
-    def __init__(self, segmentor: dict,
-                 pseudo_label_loss: dict = dict(type='BEVPseudoLabelLoss', threshold=0.5, criterion='bce',
-                                                loss_weight=1e-3),
-                 semi_train_cfg: Optional[dict] = None, semi_test_cfg: Optional[dict] = None,
-                 data_preprocessor: Optional[dict] = None, init_cfg: Optional[dict] = None) -> None:
-        super().__init__(semi_train_cfg=semi_train_cfg, semi_test_cfg=semi_test_cfg,
-                         data_preprocessor=data_preprocessor, init_cfg=init_cfg)
+    def __init__(self,
+                 segmentor: dict,
+                 pseudo_label_loss: dict = dict(
+                     type='BEVPseudoLabelLoss', threshold=0.5, criterion='bce', loss_weight=1e-3),
+                 semi_train_cfg: Optional[dict] = None,
+                 semi_test_cfg: Optional[dict] = None,
+                 data_preprocessor: Optional[dict] = None,
+                 init_cfg: Optional[dict] = None) -> None:
+        super().__init__(
+            semi_train_cfg=semi_train_cfg,
+            semi_test_cfg=semi_test_cfg,
+            data_preprocessor=data_preprocessor,
+            init_cfg=init_cfg)
         self.network_1: BEVSegmentor = MODELS.build(segmentor)
         self.network_2_seed = (torch.initial_seed() + 1) % 2**63
         with forked_random_stream(self.network_2_seed, torch.device('cpu')):
@@ -89,15 +95,22 @@ class CPSSegmentor(TwoNetworkSegmentor):
         cam2img, img_shape = BEVSegmentor.camera_inputs(data_samples, imgs.device)
         order = labeled + unlabeled
         num_labeled = len(labeled)
-        logits = [network.forward_bev(imgs[order], cam2img[order], img_shape)['logits']
-                  for network in (self.network_1, self.network_2)]  # each (L + U) x C x Z x X
+        logits = [
+            network.forward_bev(imgs[order], cam2img[order], img_shape)['logits']
+            for network in (self.network_1, self.network_2)
+        ]  # each (L + U) x C x Z x X
 
         losses = {}
         if labeled:
             labeled_samples = [data_samples[i] for i in labeled]
             for index, (network, network_logits) in enumerate(zip((self.network_1, self.network_2), logits), 1):
-                losses.update(supervised_losses(network.head, network_logits[:num_labeled], labeled_samples,
-                                                self.semi_train_cfg['sup_weight'], prefix=f'sup_{index}_'))
+                losses.update(
+                    supervised_losses(
+                        network.head,
+                        network_logits[:num_labeled],
+                        labeled_samples,
+                        self.semi_train_cfg['sup_weight'],
+                        prefix=f'sup_{index}_'))
         if unlabeled:
             probs = [network_logits[num_labeled:].detach().sigmoid() for network_logits in logits]
             losses['loss_cps_1'] = self.pseudo_label_loss(logits[0][num_labeled:], probs[1])

@@ -29,8 +29,12 @@ def split_batch(data_samples: SampleList) -> Tuple[List[int], List[int]]:
     return labeled, unlabeled
 
 
-def supervised_losses(head: nn.Module, logits: torch.Tensor, data_samples: SampleList, sup_weight: float,
-                      prefix: str = 'sup_', warp_labels: Optional[LabelWarp] = None) -> Dict[str, torch.Tensor]:
+def supervised_losses(head: nn.Module,
+                      logits: torch.Tensor,
+                      data_samples: SampleList,
+                      sup_weight: float,
+                      prefix: str = 'sup_',
+                      warp_labels: Optional[LabelWarp] = None) -> Dict[str, torch.Tensor]:
     """The head's losses on labeled logits against the samples' ``gt_bev_seg``, renamed and weighted.
 
     Args:

@@ -32,14 +32,29 @@ class PiModelSegmentor(BEVSegmentor):
         semi_train_cfg: ``sup_weight`` (1.0) scales the supervised losses.
     """
 
-    def __init__(self, backbone: dict, neck: dict, view_transformer: dict, decoder: dict, head: dict,
+    def __init__(self,
+                 backbone: dict,
+                 neck: dict,
+                 view_transformer: dict,
+                 decoder: dict,
+                 head: dict,
                  consistency_loss: dict = dict(type='mmdet.MSELoss', loss_weight=5e-3),
                  perturbations: Sequence[dict] = (dict(type='HorizontalFlipPerturbation'), ),
-                 semi_train_cfg: Optional[dict] = None, data_preprocessor: Optional[dict] = None,
-                 test_cfg: Optional[dict] = None, channels_last: bool = False,
+                 semi_train_cfg: Optional[dict] = None,
+                 data_preprocessor: Optional[dict] = None,
+                 test_cfg: Optional[dict] = None,
+                 channels_last: bool = False,
                  init_cfg: Optional[dict] = None) -> None:
-        super().__init__(backbone, neck, view_transformer, decoder, head, data_preprocessor=data_preprocessor,
-                         test_cfg=test_cfg, channels_last=channels_last, init_cfg=init_cfg)
+        super().__init__(
+            backbone,
+            neck,
+            view_transformer,
+            decoder,
+            head,
+            data_preprocessor=data_preprocessor,
+            test_cfg=test_cfg,
+            channels_last=channels_last,
+            init_cfg=init_cfg)
         self.semi_train_cfg = {**dict(sup_weight=1.0), **(semi_train_cfg or {})}
         self.consistency_loss = MODELS.build(consistency_loss)
         self.perturbations = build_perturbations(perturbations, 'PiModelSegmentor')
@@ -61,11 +76,12 @@ class PiModelSegmentor(BEVSegmentor):
 
         losses = {}
         if labeled:
-            losses.update(supervised_losses(self.head, logits[:num_labeled], [data_samples[i] for i in labeled],
-                                            self.semi_train_cfg['sup_weight']))
+            losses.update(
+                supervised_losses(self.head, logits[:num_labeled], [data_samples[i] for i in labeled],
+                                  self.semi_train_cfg['sup_weight']))
         if unlabeled:
             plain_probs = logits[num_labeled:num_labeled + num_unlabeled].sigmoid()
             view_probs = logits[num_labeled + num_unlabeled:].sigmoid()
-            losses['loss_seg_consistency'] = self.consistency_loss(
-                view_probs, align_to_view(self.perturbations, plain_probs))
+            losses['loss_seg_consistency'] = self.consistency_loss(view_probs,
+                                                                   align_to_view(self.perturbations, plain_probs))
         return losses

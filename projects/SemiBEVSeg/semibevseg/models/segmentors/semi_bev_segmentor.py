@@ -57,15 +57,24 @@ class SemiBEVSegmentor(TwoNetworkSegmentor):
 
     network_names = ('teacher', 'student')
 
-    def __init__(self, segmentor: dict,
+    def __init__(self,
+                 segmentor: dict,
                  seg_consistency_loss: Optional[dict] = dict(type='mmdet.MSELoss', loss_weight=2e-3),
                  feature_consistency_loss: Optional[dict] = dict(type='mmdet.MSELoss', loss_weight=2e-4),
                  perturbations: Sequence[dict] = (dict(type='HorizontalFlipPerturbation'), ),
-                 bev_augmentation: Optional[dict] = None, semi_train_cfg: Optional[dict] = None,
-                 semi_test_cfg: Optional[dict] = None, data_preprocessor: Optional[dict] = None,
+                 bev_augmentation: Optional[dict] = None,
+                 semi_train_cfg: Optional[dict] = None,
+                 semi_test_cfg: Optional[dict] = None,
+                 data_preprocessor: Optional[dict] = None,
                  init_cfg: Optional[dict] = None) -> None:
-        super().__init__(semi_train_cfg={**dict(freeze_teacher=True), **(semi_train_cfg or {})},
-                         semi_test_cfg=semi_test_cfg, data_preprocessor=data_preprocessor, init_cfg=init_cfg)
+        super().__init__(
+            semi_train_cfg={
+                **dict(freeze_teacher=True),
+                **(semi_train_cfg or {})
+            },
+            semi_test_cfg=semi_test_cfg,
+            data_preprocessor=data_preprocessor,
+            init_cfg=init_cfg)
         self.student: BEVSegmentor = MODELS.build(segmentor)
         self.teacher: BEVSegmentor = MODELS.build(segmentor)
         self.seg_consistency_loss = self._build_optional_loss(seg_consistency_loss)
@@ -159,9 +168,12 @@ class SemiBEVSegmentor(TwoNetworkSegmentor):
         if labeled:
             warp_labels = None if matrices is None else \
                 partial(self.bev_augmentation.warp_labels, matrices=matrices[:num_labeled])
-            losses.update(supervised_losses(self.student.head, logits[:num_labeled],
-                                            [data_samples[i] for i in labeled], self.semi_train_cfg['sup_weight'],
-                                            warp_labels=warp_labels))
+            losses.update(
+                supervised_losses(
+                    self.student.head,
+                    logits[:num_labeled], [data_samples[i] for i in labeled],
+                    self.semi_train_cfg['sup_weight'],
+                    warp_labels=warp_labels))
         if unlabeled:
             consistency = self._consistency_losses(bev_feature[num_labeled:], logits[num_labeled:], targets,
                                                    None if matrices is None else matrices[num_labeled:])
@@ -191,8 +203,8 @@ class SemiBEVSegmentor(TwoNetworkSegmentor):
         return scaled
 
     def _consistency_losses(self, student_feature: torch.Tensor, student_logits: torch.Tensor,
-                            targets: Dict[str, torch.Tensor],
-                            matrices: Optional[torch.Tensor]) -> Dict[str, torch.Tensor]:
+                            targets: Dict[str,
+                                          torch.Tensor], matrices: Optional[torch.Tensor]) -> Dict[str, torch.Tensor]:
         losses = {}
         if self.feature_consistency_loss is not None:
             # Under autocast the BEV features are bfloat16 / float16; the squared errors and their mean are
@@ -207,6 +219,5 @@ class SemiBEVSegmentor(TwoNetworkSegmentor):
                 target, inside = self.bev_augmentation.warp(targets['probs'], matrices)
                 weight = inside.to(student_probs.dtype)
                 losses['loss_seg_consistency'] = self.seg_consistency_loss(
-                    student_probs, target, weight=weight,
-                    avg_factor=weight.sum().clamp(min=1) * student_probs.shape[1])
+                    student_probs, target, weight=weight, avg_factor=weight.sum().clamp(min=1) * student_probs.shape[1])
         return losses

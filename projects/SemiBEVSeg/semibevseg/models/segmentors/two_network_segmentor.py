@@ -34,8 +34,11 @@ class TwoNetworkSegmentor(NonFiniteLossGuardMixin, BaseModel):
 
     network_names: ClassVar[Tuple[str, str]]
 
-    def __init__(self, semi_train_cfg: Optional[dict] = None, semi_test_cfg: Optional[dict] = None,
-                 data_preprocessor: Optional[dict] = None, init_cfg: Optional[dict] = None) -> None:
+    def __init__(self,
+                 semi_train_cfg: Optional[dict] = None,
+                 semi_test_cfg: Optional[dict] = None,
+                 data_preprocessor: Optional[dict] = None,
+                 init_cfg: Optional[dict] = None) -> None:
         super().__init__(data_preprocessor=data_preprocessor, init_cfg=init_cfg)
         self.semi_train_cfg = {**dict(sup_weight=1.0), **(semi_train_cfg or {})}
         self.semi_test_cfg = {**dict(predict_on=self.network_names[0]), **(semi_test_cfg or {})}
@@ -54,7 +57,9 @@ class TwoNetworkSegmentor(NonFiniteLossGuardMixin, BaseModel):
             raise ValueError(f'{type(self).__name__}: network must be {self._expected_names}, got {name!r}')
         return getattr(self, name)
 
-    def forward(self, inputs: Dict[str, torch.Tensor], data_samples: Optional[SampleList] = None,
+    def forward(self,
+                inputs: Dict[str, torch.Tensor],
+                data_samples: Optional[SampleList] = None,
                 mode: str = 'tensor') -> Union[Dict[str, torch.Tensor], SampleList, torch.Tensor]:
         """mmengine entry point.
 
@@ -83,8 +88,8 @@ class TwoNetworkSegmentor(NonFiniteLossGuardMixin, BaseModel):
         own = [key for key in state_dict if key.startswith(prefix)]
         if own and not any(key[len(prefix):].startswith(f'{name}.') for key in own for name in self.network_names):
             self._load_single_network(state_dict, prefix, own)
-        super()._load_from_state_dict(state_dict, prefix, local_metadata, strict, missing_keys,
-                                      unexpected_keys, error_msgs)
+        super()._load_from_state_dict(state_dict, prefix, local_metadata, strict, missing_keys, unexpected_keys,
+                                      error_msgs)
 
     def _load_single_network(self, state_dict: dict, prefix: str, keys: List[str]) -> None:
         """Warm start: move each of ``keys`` (a ``BEVSegmentor`` 's, under ``prefix``) to both networks, in place."""

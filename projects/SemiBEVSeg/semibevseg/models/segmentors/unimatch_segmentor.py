@@ -56,16 +56,36 @@ class UniMatchSegmentor(BEVSegmentor):
         semi_train_cfg: ``sup_weight`` (1.0) scales the supervised losses.
     """
 
-    def __init__(self, backbone: dict, neck: dict, view_transformer: dict, decoder: dict, head: dict,
-                 pseudo_label_loss: dict = dict(type='BEVPseudoLabelLoss', threshold=0.5, confidence_threshold=0.95,
-                                                criterion='bce', loss_weight=1e-3),
+    def __init__(self,
+                 backbone: dict,
+                 neck: dict,
+                 view_transformer: dict,
+                 decoder: dict,
+                 head: dict,
+                 pseudo_label_loss: dict = dict(
+                     type='BEVPseudoLabelLoss',
+                     threshold=0.5,
+                     confidence_threshold=0.95,
+                     criterion='bce',
+                     loss_weight=1e-3),
                  strong_perturbations: Sequence[dict] = UNIMATCH_STRONG_PERTURBATIONS,
-                 feature_dropout: float = 0.5, stream_weights: Sequence[float] = (0.25, 0.25, 0.5),
-                 semi_train_cfg: Optional[dict] = None, data_preprocessor: Optional[dict] = None,
-                 test_cfg: Optional[dict] = None, channels_last: bool = False,
+                 feature_dropout: float = 0.5,
+                 stream_weights: Sequence[float] = (0.25, 0.25, 0.5),
+                 semi_train_cfg: Optional[dict] = None,
+                 data_preprocessor: Optional[dict] = None,
+                 test_cfg: Optional[dict] = None,
+                 channels_last: bool = False,
                  init_cfg: Optional[dict] = None) -> None:
-        super().__init__(backbone, neck, view_transformer, decoder, head, data_preprocessor=data_preprocessor,
-                         test_cfg=test_cfg, channels_last=channels_last, init_cfg=init_cfg)
+        super().__init__(
+            backbone,
+            neck,
+            view_transformer,
+            decoder,
+            head,
+            data_preprocessor=data_preprocessor,
+            test_cfg=test_cfg,
+            channels_last=channels_last,
+            init_cfg=init_cfg)
         self.semi_train_cfg = {**dict(sup_weight=1.0), **(semi_train_cfg or {})}
         if not 0.0 <= feature_dropout < 1.0:
             raise ValueError(f'UniMatchSegmentor.feature_dropout must lie in [0, 1), got {feature_dropout}')
@@ -85,8 +105,7 @@ class UniMatchSegmentor(BEVSegmentor):
         order = labeled + unlabeled
         batch_imgs, batch_cam2img = [imgs[order]], [cam2img[order]]
         for _ in range(2 if unlabeled else 0):
-            view_imgs, view_cam2img = perturb(self.strong_perturbations, imgs[unlabeled], cam2img[unlabeled],
-                                              img_shape)
+            view_imgs, view_cam2img = perturb(self.strong_perturbations, imgs[unlabeled], cam2img[unlabeled], img_shape)
             batch_imgs.append(view_imgs)
             batch_cam2img.append(view_cam2img)
         # L + 3U BEV features: labeled, weak, strong 1, strong 2; then the weak ones dropped out.
@@ -97,8 +116,9 @@ class UniMatchSegmentor(BEVSegmentor):
 
         losses = {}
         if labeled:
-            losses.update(supervised_losses(self.head, logits[:num_labeled], [data_samples[i] for i in labeled],
-                                            self.semi_train_cfg['sup_weight']))
+            losses.update(
+                supervised_losses(self.head, logits[:num_labeled], [data_samples[i] for i in labeled],
+                                  self.semi_train_cfg['sup_weight']))
         if unlabeled:
             streams = logits[num_labeled:].split(num_unlabeled)  # weak, strong 1, strong 2, feature-perturbed
             weak_probs = streams[0].detach().sigmoid()

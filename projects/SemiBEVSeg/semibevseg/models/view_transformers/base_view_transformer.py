@@ -18,7 +18,10 @@ class BaseViewTransformer(BaseModule, metaclass=ABCMeta):
         init_cfg: mmengine initialisation config.
     """
 
-    def __init__(self, bev_grid: dict = dict(), feature_resolution: float = 0.5, out_channels: int = 64,
+    def __init__(self,
+                 bev_grid: dict = dict(),
+                 feature_resolution: float = 0.5,
+                 out_channels: int = 64,
                  init_cfg: dict = None) -> None:
         super().__init__(init_cfg=init_cfg)
         grid = bev_grid if isinstance(bev_grid, BEVGrid) else BEVGrid(**bev_grid)
@@ -32,8 +35,8 @@ class BaseViewTransformer(BaseModule, metaclass=ABCMeta):
         return self.feature_grid.shape
 
     @abstractmethod
-    def forward(self, features: Sequence[torch.Tensor], cam2img: torch.Tensor,
-                img_shape: Tuple[int, int]) -> torch.Tensor:
+    def forward(self, features: Sequence[torch.Tensor], cam2img: torch.Tensor, img_shape: Tuple[int,
+                                                                                                int]) -> torch.Tensor:
         """Lift multi-scale image features into the BEV plane.
 
         Args:

@@ -9,8 +9,8 @@ from torch import nn
 from torch.utils.checkpoint import checkpoint
 
 from .base_view_transformer import BaseViewTransformer
-from .bevformer_layers import (BEVFormerEncoderLayer, bev_self_reference_points, level_reference_points,
-                               pillar_points, project_pillar_points)
+from .bevformer_layers import (BEVFormerEncoderLayer, bev_self_reference_points, level_reference_points, pillar_points,
+                               project_pillar_points)
 
 
 @MODELS.register_module()
@@ -53,26 +53,38 @@ class BEVFormerViewTransformer(BaseViewTransformer):
         init_cfg: mmengine initialisation config.
     """
 
-    def __init__(self, in_channels: int = 256, num_levels: int = 5, strides: Optional[Sequence[int]] = None,
-                 embed_dims: int = 128, num_heads: int = 4,
-                 num_layers: int = 3, query_resolution: Optional[float] = None,
-                 pillar_heights: Sequence[float] = (-1.25, 0.25, 1.75, 3.25), self_attn_points: int = 4,
-                 cross_attn_points: int = 2, feedforward_channels: int = 256, dropout: float = 0.1,
-                 positional_encoding: Optional[dict] = None, with_cp: bool = False, bev_grid: dict = dict(),
-                 feature_resolution: float = 0.5, out_channels: int = 64, init_cfg: dict = None) -> None:
-        super().__init__(bev_grid=bev_grid, feature_resolution=feature_resolution, out_channels=out_channels,
-                         init_cfg=init_cfg)
+    def __init__(self,
+                 in_channels: int = 256,
+                 num_levels: int = 5,
+                 strides: Optional[Sequence[int]] = None,
+                 embed_dims: int = 128,
+                 num_heads: int = 4,
+                 num_layers: int = 3,
+                 query_resolution: Optional[float] = None,
+                 pillar_heights: Sequence[float] = (-1.25, 0.25, 1.75, 3.25),
+                 self_attn_points: int = 4,
+                 cross_attn_points: int = 2,
+                 feedforward_channels: int = 256,
+                 dropout: float = 0.1,
+                 positional_encoding: Optional[dict] = None,
+                 with_cp: bool = False,
+                 bev_grid: dict = dict(),
+                 feature_resolution: float = 0.5,
+                 out_channels: int = 64,
+                 init_cfg: dict = None) -> None:
+        super().__init__(
+            bev_grid=bev_grid, feature_resolution=feature_resolution, out_channels=out_channels, init_cfg=init_cfg)
         if embed_dims % 2 or embed_dims % num_heads:
             raise ValueError(f'embed_dims must be even and divisible by num_heads={num_heads}, '
                              f'got {embed_dims}')
         if len(pillar_heights) == 0 or num_layers < 1 or num_levels < 1:
             raise ValueError(f'need at least one pillar height, layer and level, got pillar_heights='
                              f'{pillar_heights}, num_layers={num_layers}, num_levels={num_levels}')
-        strides = tuple(8 * 2 ** level for level in range(num_levels)) if strides is None else tuple(strides)
+        strides = tuple(8 * 2**level for level in range(num_levels)) if strides is None else tuple(strides)
         if len(strides) != num_levels:
             raise ValueError(f'strides={list(strides)} must give one stride per level (num_levels={num_levels})')
-        self.query_grid = self.bev_grid.with_resolution(
-            feature_resolution if query_resolution is None else query_resolution)
+        self.query_grid = self.bev_grid.with_resolution(feature_resolution if query_resolution is
+                                                        None else query_resolution)
         self.in_channels = in_channels
         self.num_levels = num_levels
         self.strides = strides
@@ -82,24 +94,29 @@ class BEVFormerViewTransformer(BaseViewTransformer):
 
         self.bev_queries = nn.Embedding(num_rows * num_cols, embed_dims)
         if positional_encoding is None:
-            positional_encoding = dict(type='mmdet.LearnedPositionalEncoding', num_feats=embed_dims // 2,
-                                       row_num_embed=num_rows, col_num_embed=num_cols)
+            positional_encoding = dict(
+                type='mmdet.LearnedPositionalEncoding',
+                num_feats=embed_dims // 2,
+                row_num_embed=num_rows,
+                col_num_embed=num_cols)
         self.positional_encoding = MODELS.build(positional_encoding)
         self.input_projection = nn.Linear(in_channels, embed_dims)
         self.level_embed = nn.Parameter(torch.empty(num_levels, embed_dims))
         nn.init.normal_(self.level_embed)
         self.layers = nn.ModuleList(
-            BEVFormerEncoderLayer(embed_dims=embed_dims, num_heads=num_heads, num_levels=num_levels,
-                                  self_attn_points=self_attn_points, cross_attn_points=cross_attn_points,
-                                  num_pillar_points=len(pillar_heights),
-                                  feedforward_channels=feedforward_channels, dropout=dropout)
-            for _ in range(num_layers))
+            BEVFormerEncoderLayer(
+                embed_dims=embed_dims,
+                num_heads=num_heads,
+                num_levels=num_levels,
+                self_attn_points=self_attn_points,
+                cross_attn_points=cross_attn_points,
+                num_pillar_points=len(pillar_heights),
+                feedforward_channels=feedforward_channels,
+                dropout=dropout) for _ in range(num_layers))
         self.output_projection = nn.Linear(embed_dims, out_channels)
 
-        self.register_buffer('pillar_points', pillar_points(self.query_grid, pillar_heights),
-                             persistent=False)
-        self.register_buffer('self_reference_points', bev_self_reference_points(self.query_grid),
-                             persistent=False)
+        self.register_buffer('pillar_points', pillar_points(self.query_grid, pillar_heights), persistent=False)
+        self.register_buffer('self_reference_points', bev_self_reference_points(self.query_grid), persistent=False)
         self.register_buffer('query_shape', torch.tensor([[num_rows, num_cols]]), persistent=False)
 
     def reference_points(self, cam2img: torch.Tensor, img_shape: Tuple[int, int],
@@ -140,8 +157,8 @@ class BEVFormerViewTransformer(BaseViewTransformer):
             shapes.append(feature.shape[-2:])
         return torch.cat(values, dim=1), torch.as_tensor(shapes, dtype=torch.long, device=values[0].device)
 
-    def forward(self, features: Sequence[torch.Tensor], cam2img: torch.Tensor,
-                img_shape: Tuple[int, int]) -> torch.Tensor:
+    def forward(self, features: Sequence[torch.Tensor], cam2img: torch.Tensor, img_shape: Tuple[int,
+                                                                                                int]) -> torch.Tensor:
         """Lift FPN features into the BEV plane.
 
         Args:

@@ -8,8 +8,8 @@ import torch.nn.functional as F
 from mmdet3d.registry import MODELS
 from torch import nn
 
-from ..layers import ChannelsLastGroupNorm
 from ...structures import BEVGrid, bev_plane_points, field_of_view_mask, pixel_to_feature, project_to_image
+from ..layers import ChannelsLastGroupNorm
 from .base_view_transformer import BaseViewTransformer
 
 
@@ -66,13 +66,12 @@ def pon_pyramid_layout(grid: BEVGrid, strides: Sequence[int], reference_focal_le
         rows = (z_max - z_min) / res
         start = (z_min - grid.z_min) / res
         if rows < 1 - 1e-6 or abs(rows - round(rows)) > 1e-6 or abs(start - round(start)) > 1e-6:
-            raise ValueError(
-                f'PON layout: level with stride {stride} gets depth band [{z_min}, {z_max}] m, which is '
-                f'not a non-empty whole number of {res} m rows of the grid starting at {grid.z_min} m; '
-                f'check reference_focal_length={reference_focal_length} and strides={list(strides)}')
+            raise ValueError(f'PON layout: level with stride {stride} gets depth band [{z_min}, {z_max}] m, which is '
+                             f'not a non-empty whole number of {res} m rows of the grid starting at {grid.z_min} m; '
+                             f'check reference_focal_length={reference_focal_length} and strides={list(strides)}')
         in_height = math.ceil(focal * (y_range[1] - y_range[0]) / z_min)
-        layouts.append(DenseTransformerLayout(int(stride), float(z_min), float(z_max), int(in_height),
-                                              int(round(rows))))
+        layouts.append(
+            DenseTransformerLayout(int(stride), float(z_min), float(z_max), int(in_height), int(round(rows))))
     return layouts
 
 
@@ -89,8 +88,14 @@ class DenseTransformer(nn.Module):
         num_groups: GroupNorm groups after the 1x1 reduction (PON: 16).
     """
 
-    def __init__(self, layout: DenseTransformerLayout, in_channels: int, channels: int,
-                 x_centres: torch.Tensor, resolution: float, y_mid: float, num_groups: int = 16) -> None:
+    def __init__(self,
+                 layout: DenseTransformerLayout,
+                 in_channels: int,
+                 channels: int,
+                 x_centres: torch.Tensor,
+                 resolution: float,
+                 y_mid: float,
+                 num_groups: int = 16) -> None:
         super().__init__()
         self.layout = layout
         self.channels = channels
@@ -233,21 +238,28 @@ class PONViewTransformer(BaseViewTransformer):
         init_cfg: mmengine initialisation config.
     """
 
-    def __init__(self, in_channels: int = 256, out_channels: int = 64,
-                 strides: Sequence[int] = (8, 16, 32, 64, 128), reference_focal_length: float = 630.0,
-                 y_range: Tuple[float, float] = (-2.0, 4.0), num_groups: int = 16, bev_grid: dict = dict(),
-                 feature_resolution: float = 0.5, init_cfg: Optional[dict] = None) -> None:
-        super().__init__(bev_grid=bev_grid, feature_resolution=feature_resolution, out_channels=out_channels,
-                         init_cfg=init_cfg)
+    def __init__(self,
+                 in_channels: int = 256,
+                 out_channels: int = 64,
+                 strides: Sequence[int] = (8, 16, 32, 64, 128),
+                 reference_focal_length: float = 630.0,
+                 y_range: Tuple[float, float] = (-2.0, 4.0),
+                 num_groups: int = 16,
+                 bev_grid: dict = dict(),
+                 feature_resolution: float = 0.5,
+                 init_cfg: Optional[dict] = None) -> None:
+        super().__init__(
+            bev_grid=bev_grid, feature_resolution=feature_resolution, out_channels=out_channels, init_cfg=init_cfg)
         self.layouts = pon_pyramid_layout(self.feature_grid, strides, reference_focal_length, y_range)
         x_centres = torch.as_tensor(self.feature_grid.x_centres())
         y_mid = (y_range[0] + y_range[1]) / 2
         self.levels = nn.ModuleList([
             DenseTransformer(layout, in_channels, out_channels, x_centres, self.feature_grid.resolution, y_mid,
-                             num_groups) for layout in self.layouts])
+                             num_groups) for layout in self.layouts
+        ])
 
-    def forward(self, features: Sequence[torch.Tensor], cam2img: torch.Tensor,
-                img_shape: Tuple[int, int]) -> torch.Tensor:
+    def forward(self, features: Sequence[torch.Tensor], cam2img: torch.Tensor, img_shape: Tuple[int,
+                                                                                                int]) -> torch.Tensor:
         """Lift FPN levels into the BEV plane.
 
         Args:

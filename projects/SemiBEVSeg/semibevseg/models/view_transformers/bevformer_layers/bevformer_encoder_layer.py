@@ -28,23 +28,37 @@ class BEVFormerEncoderLayer(BaseModule):
         init_cfg: mmengine initialisation config.
     """
 
-    def __init__(self, embed_dims: int, num_heads: int, num_levels: int, self_attn_points: int,
-                 cross_attn_points: int, num_pillar_points: int, feedforward_channels: int,
-                 dropout: float = 0.1, init_cfg: dict = None) -> None:
+    def __init__(self,
+                 embed_dims: int,
+                 num_heads: int,
+                 num_levels: int,
+                 self_attn_points: int,
+                 cross_attn_points: int,
+                 num_pillar_points: int,
+                 feedforward_channels: int,
+                 dropout: float = 0.1,
+                 init_cfg: dict = None) -> None:
         super().__init__(init_cfg=init_cfg)
         self.self_attention = MultiScaleDeformableAttention(
-            embed_dims=embed_dims, num_heads=num_heads, num_levels=1, num_points=self_attn_points,
-            dropout=dropout, batch_first=True)
+            embed_dims=embed_dims,
+            num_heads=num_heads,
+            num_levels=1,
+            num_points=self_attn_points,
+            dropout=dropout,
+            batch_first=True)
         self.cross_attention = PillarCrossAttention(
-            embed_dims=embed_dims, num_heads=num_heads, num_levels=num_levels, num_points=cross_attn_points,
-            num_pillar_points=num_pillar_points, dropout=dropout)
+            embed_dims=embed_dims,
+            num_heads=num_heads,
+            num_levels=num_levels,
+            num_points=cross_attn_points,
+            num_pillar_points=num_pillar_points,
+            dropout=dropout)
         self.ffn = FFN(embed_dims=embed_dims, feedforward_channels=feedforward_channels, ffn_drop=dropout)
         self.norms = nn.ModuleList(nn.LayerNorm(embed_dims) for _ in range(3))
 
     def forward(self, query: torch.Tensor, query_pos: torch.Tensor, self_reference_points: torch.Tensor,
-                query_shape: torch.Tensor, value: torch.Tensor, reference_points: torch.Tensor,
-                visible: torch.Tensor, spatial_shapes: torch.Tensor,
-                level_start_index: torch.Tensor) -> torch.Tensor:
+                query_shape: torch.Tensor, value: torch.Tensor, reference_points: torch.Tensor, visible: torch.Tensor,
+                spatial_shapes: torch.Tensor, level_start_index: torch.Tensor) -> torch.Tensor:
         """Refine the BEV queries once.
 
         Args:
@@ -61,9 +75,13 @@ class BEVFormerEncoderLayer(BaseModule):
         Returns:
             ``B x N x C`` refined queries.
         """
-        query = self.norms[0](self.self_attention(
-            query=query, query_pos=query_pos, reference_points=self_reference_points,
-            spatial_shapes=query_shape, level_start_index=query_shape.new_zeros(1)))
-        query = self.norms[1](self.cross_attention(
-            query, query_pos, value, reference_points, visible, spatial_shapes, level_start_index))
+        query = self.norms[0](
+            self.self_attention(
+                query=query,
+                query_pos=query_pos,
+                reference_points=self_reference_points,
+                spatial_shapes=query_shape,
+                level_start_index=query_shape.new_zeros(1)))
+        query = self.norms[1](
+            self.cross_attention(query, query_pos, value, reference_points, visible, spatial_shapes, level_start_index))
         return self.norms[2](self.ffn(query))

@@ -28,20 +28,29 @@ class PillarCrossAttention(BaseModule):
         init_cfg: mmengine initialisation config.
     """
 
-    def __init__(self, embed_dims: int, num_heads: int, num_levels: int, num_points: int,
-                 num_pillar_points: int, dropout: float = 0.1, init_cfg: dict = None) -> None:
+    def __init__(self,
+                 embed_dims: int,
+                 num_heads: int,
+                 num_levels: int,
+                 num_points: int,
+                 num_pillar_points: int,
+                 dropout: float = 0.1,
+                 init_cfg: dict = None) -> None:
         super().__init__(init_cfg=init_cfg)
         self.deformable_attention = MultiScaleDeformableAttention(
-            embed_dims=embed_dims, num_heads=num_heads, num_levels=num_levels, num_points=num_points,
-            dropout=0.0, batch_first=True)
+            embed_dims=embed_dims,
+            num_heads=num_heads,
+            num_levels=num_levels,
+            num_points=num_points,
+            dropout=0.0,
+            batch_first=True)
         self.pillar_point_embed = nn.Parameter(torch.empty(num_pillar_points, embed_dims))
         nn.init.normal_(self.pillar_point_embed)
         self.dropout = nn.Dropout(dropout)
         self.num_levels = num_levels
 
-    def forward(self, query: torch.Tensor, query_pos: torch.Tensor, value: torch.Tensor,
-                reference_points: torch.Tensor, visible: torch.Tensor, spatial_shapes: torch.Tensor,
-                level_start_index: torch.Tensor) -> torch.Tensor:
+    def forward(self, query: torch.Tensor, query_pos: torch.Tensor, value: torch.Tensor, reference_points: torch.Tensor,
+                visible: torch.Tensor, spatial_shapes: torch.Tensor, level_start_index: torch.Tensor) -> torch.Tensor:
         """Update the BEV queries from the image.
 
         Args:
@@ -70,13 +79,18 @@ class PillarCrossAttention(BaseModule):
 
         gather_index = query_index.unsqueeze(-1).expand(-1, -1, embed_dims)
         pair_query = torch.gather(query + query_pos, 1, gather_index) + self.pillar_point_embed[point_index]
-        pair_reference = torch.gather(reference_points.reshape(batch_size, -1, self.num_levels * 2), 1,
-                                      order.unsqueeze(-1).expand(-1, -1, self.num_levels * 2))
+        pair_reference = torch.gather(
+            reference_points.reshape(batch_size, -1, self.num_levels * 2), 1,
+            order.unsqueeze(-1).expand(-1, -1, self.num_levels * 2))
         pair_reference = pair_reference.view(batch_size, -1, self.num_levels, 2)  # B x M x L x 2
         # A zero identity makes the mmcv module return only the attention output (no residual).
         pair_update = self.deformable_attention(
-            query=pair_query, value=value, identity=query.new_zeros(()), reference_points=pair_reference,
-            spatial_shapes=spatial_shapes, level_start_index=level_start_index)  # B x M x C
+            query=pair_query,
+            value=value,
+            identity=query.new_zeros(()),
+            reference_points=pair_reference,
+            spatial_shapes=spatial_shapes,
+            level_start_index=level_start_index)  # B x M x C
         pair_update = pair_update * keep.unsqueeze(-1).to(pair_update.dtype)
 
         update = pair_update.new_zeros(batch_size, num_queries, embed_dims)

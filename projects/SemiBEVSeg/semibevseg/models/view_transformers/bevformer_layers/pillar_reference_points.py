@@ -14,7 +14,9 @@ import torch
 from ....structures import BEVGrid, field_of_view_mask, pixel_to_feature, project_to_image
 
 
-def pillar_points(grid: BEVGrid, heights: Sequence[float], device: torch.device = torch.device('cpu'),
+def pillar_points(grid: BEVGrid,
+                  heights: Sequence[float],
+                  device: torch.device = torch.device('cpu'),
                   dtype: torch.dtype = torch.float32) -> torch.Tensor:
     """Camera-frame points of every cell's pillar.
 
@@ -35,7 +37,9 @@ def pillar_points(grid: BEVGrid, heights: Sequence[float], device: torch.device 
     return torch.stack([x, y.expand_as(x), z], dim=-1)
 
 
-def project_pillar_points(points: torch.Tensor, cam2img: torch.Tensor, img_shape: Tuple[int, int],
+def project_pillar_points(points: torch.Tensor,
+                          cam2img: torch.Tensor,
+                          img_shape: Tuple[int, int],
                           min_depth: float = 1e-5) -> Tuple[torch.Tensor, torch.Tensor]:
     """Project pillar points into each sample's image and mask those the camera cannot see.
 
@@ -60,8 +64,7 @@ def project_pillar_points(points: torch.Tensor, cam2img: torch.Tensor, img_shape
     return pixels, field_of_view_mask(intrinsics, points, width, height, min_depth=min_depth)
 
 
-def level_reference_points(pixels: torch.Tensor, spatial_shapes: torch.Tensor,
-                           strides: Sequence[int]) -> torch.Tensor:
+def level_reference_points(pixels: torch.Tensor, spatial_shapes: torch.Tensor, strides: Sequence[int]) -> torch.Tensor:
     """Deformable-attention locations of input pixels on every feature level.
 
     A pixel beyond the outermost computed cell centres (``u < 0.5`` or past ``s (W_l - 1) + 0.5``: up to
@@ -83,7 +86,8 @@ def level_reference_points(pixels: torch.Tensor, spatial_shapes: torch.Tensor,
     return feature / sizes
 
 
-def bev_self_reference_points(grid: BEVGrid, device: torch.device = torch.device('cpu'),
+def bev_self_reference_points(grid: BEVGrid,
+                              device: torch.device = torch.device('cpu'),
                               dtype: torch.dtype = torch.float32) -> torch.Tensor:
     """Normalised position of each query on its own grid, for deformable BEV self-attention.
 
