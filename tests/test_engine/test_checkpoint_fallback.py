@@ -1,6 +1,6 @@
 """--resume on a work dir whose latest checkpoint is truncated or corrupt falls back to the newest readable
-one, warns naming the bad file and keeps it (as <name>.unreadable, so the resumed run cannot overwrite it); with no readable checkpoint it fails naming every
-file it tried."""
+one, warns naming the bad file and keeps it (as <name>.unreadable, so the resumed run cannot overwrite it);
+with no readable checkpoint it fails naming every file it tried."""
 import os
 import subprocess
 import sys

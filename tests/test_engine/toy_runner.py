@@ -1,8 +1,8 @@
 """A tiny mmengine Runner (a linear model on random vectors) for checkpoint and preemption tests.
 
 ``toy_config.py`` is the same run as a config for ``tools/train.py`` (with ``tests/test_engine`` on
-``PYTHONPATH``). Also a script: ``python toy_runner.py WORK_DIR MODE [MAX_ITERS]`` trains in a fresh process, where MODE is
-``plain``, ``kill-mid-write`` (SIGKILL itself half way through writing checkpoint 2) or
+``PYTHONPATH``). Also a script: ``python toy_runner.py WORK_DIR MODE [MAX_ITERS]`` trains in a fresh process,
+where MODE is ``plain``, ``kill-mid-write`` (SIGKILL itself half way through writing checkpoint 2) or
 ``sigterm-twice`` (SIGTERM itself at iteration 2 and again half way through the preemption save).
 """
 import os

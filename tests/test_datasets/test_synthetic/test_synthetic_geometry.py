@@ -56,8 +56,10 @@ def _first_hit(origin: np.ndarray, directions: np.ndarray, boxes: List[Box]) -> 
     return best, best_t
 
 
-def _nearest_palette_entry(
-    pixel: np.ndarray, palette: Dict[str, Tuple[int, int, int]], scale_range: Tuple[float, float] = (0.15, 1.1)) -> str:
+Palette = Dict[str, Tuple[int, int, int]]  # name -> RGB
+
+
+def _nearest_palette_entry(pixel: np.ndarray, palette: Palette, scale_range: Tuple[float, float] = (0.15, 1.1)) -> str:
     """Palette entry that best explains a pixel: least residual after the best brightness scale in range."""
     best_name, best_residual = '', np.inf
     for name, colour in palette.items():

@@ -50,7 +50,7 @@ def small_transformer(**kwargs) -> PONViewTransformer:
 
 def test_layout_is_the_paper_table() -> None:
     layouts = pon_pyramid_layout(BEVGrid().with_resolution(0.5), STRIDES, 630.0, (-2.0, 4.0))
-    table = [(l.stride, l.z_min, l.z_max, l.in_height, l.out_depth) for l in layouts]
+    table = [(layout.stride, layout.z_min, layout.z_max, layout.in_height, layout.out_depth) for layout in layouts]
     assert table == [(8, 39.0, 50.0, 13, 22), (16, 19.5, 39.0, 13, 39), (32, 9.5, 19.5, 13, 20), (64, 4.5, 9.5, 14, 10),
                      (128, 1.0, 4.5, 30, 7)]
 
@@ -58,7 +58,7 @@ def test_layout_is_the_paper_table() -> None:
 @pytest.mark.parametrize('focal', [630.0, 315.0, 700.0])
 def test_depth_bands_tile_the_grid_without_gap_or_overlap(focal: float) -> None:
     transformer = PONViewTransformer(reference_focal_length=focal)
-    bands = sorted((l.z_min, l.z_max) for l in transformer.layouts)
+    bands = sorted((layout.z_min, layout.z_max) for layout in transformer.layouts)
     assert bands[0][0] == 1.0 and bands[-1][1] == 50.0
     for (_, far), (near, _) in zip(bands[:-1], bands[1:]):
         assert far == near

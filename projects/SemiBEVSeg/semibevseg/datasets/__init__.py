@@ -11,4 +11,5 @@ __all__ = [
     'BEV_PALETTE', 'BEVLabelRenderer', 'CameraLabelInputs', 'MapLayerGeometry', 'camera_label_inputs',
     'convert_nuscenes', 'split_labeled', 'LabeledUnlabeledDataset', 'NuScenesBEVSegDataset',
     'DEFAULT_SAMPLES_PER_SCENE', 'DEFAULT_SCENES', 'SyntheticWorld', 'WorldConfig', 'generate_synthetic_world'
-] + list(_transforms_all)
+]
+__all__ += list(_transforms_all)

@@ -55,8 +55,8 @@ class NonFiniteLossGuardMixin:
         if self.non_finite_loss == 'stop':
             raise NonFiniteLossError(
                 f'{message}: training stopped before the optimizer step, so the weights, the teacher and '
-                f'the checkpoints written so far are unchanged (--cfg-options default_hooks.non_finite_loss.policy=skip '
-                f'skips such steps)')
+                f'the checkpoints written so far are unchanged (--cfg-options '
+                f'default_hooks.non_finite_loss.policy=skip skips such steps)')
         skipped = message_hub.get_info('skipped_non_finite_steps', 0) + 1
         message_hub.update_info('skipped_non_finite_steps', skipped)
         print_log(f'{message}: step skipped ({skipped} so far)', logger='current', level=30)

@@ -95,8 +95,9 @@ def draw_bev_panel(image: Optional[np.ndarray],
     """One picture of a sample: camera image, ground truth, prediction and per-class probability.
 
     Top row: the camera image, the ground truth (when given) and the prediction, both in the project
-    palette with invalid cells black, and with ``show_valid`` the validity mask (white valid, black invalid). Below: one probability map per class (0 to 1, ``viridis``) when
-    ``pred_probs`` is given. BEV maps are drawn camera at the bottom (:func:`bev_to_display`).
+    palette with invalid cells black, and with ``show_valid`` the validity mask (white valid, black invalid).
+    Below: one probability map per class (0 to 1, ``viridis``) when ``pred_probs`` is given. BEV maps are
+    drawn camera at the bottom (:func:`bev_to_display`).
 
     Args:
         image: ``H x W x 3`` uint8 RGB camera image, or None.

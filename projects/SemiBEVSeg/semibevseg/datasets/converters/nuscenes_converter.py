@@ -257,8 +257,9 @@ def convert_nuscenes(root_path: str,
 
     Returns:
         Summary with per-split image / keyframe / scene counts, labels written and already present, and
-        ``skipped`` (count) with ``skipped_samples`` (what and why), and ``seconds`` (``setup``: tables, maps and checks; ``labels``: rendering and writing; ``labels_cpu``:
-        this process's CPU time for it, i.e. without the workers'; ``total``).
+        ``skipped`` (count) with ``skipped_samples`` (what and why), and ``seconds`` (``setup``: tables, maps
+        and checks; ``labels``: rendering and writing; ``labels_cpu``: this process's CPU time for it, i.e.
+        without the workers'; ``total``).
     """
     from nuscenes import NuScenes
     start = time.perf_counter()
