@@ -33,25 +33,38 @@ class DemoInputError(ValueError):
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description='BEV segmentation of one camera image',
-                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    parser = argparse.ArgumentParser(
+        description='BEV segmentation of one camera image',
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__)
     parser.add_argument('image', nargs='?', help='camera image or folder of images (not used with --token)')
     parser.add_argument('config', help='model config file')
     parser.add_argument('checkpoint', help='checkpoint trained with that config')
     parser.add_argument('--out', required=True, help='output panel (.png); a folder when IMAGE is a folder')
     camera = parser.add_mutually_exclusive_group()
-    camera.add_argument('--intrinsics', nargs=4, type=float, metavar=('FX', 'FY', 'CX', 'CY'),
-                        help='pinhole intrinsics of IMAGE at its own resolution, in pixels')
-    camera.add_argument('--calib', help='file with the 3 x 3 K of IMAGE: JSON (a 3 x 3 list or a dict with '
-                        'cam2img / camera_intrinsic / K) or text with 9 numbers (3 x 3) or 12 (3 x 4 P)')
+    camera.add_argument(
+        '--intrinsics',
+        nargs=4,
+        type=float,
+        metavar=('FX', 'FY', 'CX', 'CY'),
+        help='pinhole intrinsics of IMAGE at its own resolution, in pixels')
+    camera.add_argument(
+        '--calib',
+        help='file with the 3 x 3 K of IMAGE: JSON (a 3 x 3 list or a dict with '
+        'cam2img / camera_intrinsic / K) or text with 9 numbers (3 x 3) or 12 (3 x 4 P)')
     parser.add_argument('--nuscenes-root', help='nuScenes dataroot (token mode)')
     parser.add_argument('--version', default='v1.0-trainval', help='nuScenes version (token mode)')
     parser.add_argument('--token', help='camera sample_data token (token mode)')
-    parser.add_argument('--branch', choices=['teacher', 'student'], default=None,
-                        help='branch of a semi-supervised model (default: its semi_test_cfg.predict_on)')
+    parser.add_argument(
+        '--branch',
+        choices=['teacher', 'student'],
+        default=None,
+        help='branch of a semi-supervised model (default: its semi_test_cfg.predict_on)')
     parser.add_argument('--device', default='cpu', help='torch device, e.g. cpu or cuda:0')
-    parser.add_argument('--save-probs', help='also write the probabilities (14 x Z x X float16) to this .npz '
-                        '(a folder when IMAGE is a folder)')
+    parser.add_argument(
+        '--save-probs',
+        help='also write the probabilities (14 x Z x X float16) to this .npz '
+        '(a folder when IMAGE is a folder)')
     return parser.parse_intermixed_args(argv)
 
 
@@ -111,8 +124,9 @@ def nuscenes_camera(root: str, version: str, token: str) -> Tuple[str, np.ndarra
         raise DemoInputError(f'--token {token!r} is a {record["channel"]} record, not a camera image')
     from projects.SemiBEVSeg.semibevseg.datasets.converters import LABEL_DIR_NAME
     label_path = osp.join(root, LABEL_DIR_NAME, f'{token}.png')
-    return (osp.join(root, record['filename']), np.asarray(sensor['camera_intrinsic'], dtype=np.float64),
-            label_path if osp.isfile(label_path) else None)
+    return (osp.join(root,
+                     record['filename']), np.asarray(sensor['camera_intrinsic'],
+                                                     dtype=np.float64), label_path if osp.isfile(label_path) else None)
 
 
 def resolve_camera(args: argparse.Namespace) -> Tuple[str, np.ndarray, Optional[str]]:
@@ -131,8 +145,9 @@ def resolve_camera(args: argparse.Namespace) -> Tuple[str, np.ndarray, Optional[
             raise DemoInputError(f'IMAGE {args.image!r} needs its intrinsics: --intrinsics FX FY CX CY or '
                                  '--calib FILE')
         image_path, label_path = args.image, None
-        K = (check_positive_intrinsics(args.intrinsics, '--intrinsics') if args.intrinsics is not None
-             else read_calibration(args.calib))
+        K = (
+            check_positive_intrinsics(args.intrinsics, '--intrinsics')
+            if args.intrinsics is not None else read_calibration(args.calib))
     if not osp.isfile(image_path):
         raise DemoInputError(f'image file not found: {image_path!r}')
     return image_path, K, label_path
@@ -145,8 +160,9 @@ SINGLE_K_KEYS = ('cam2img', 'camera_intrinsic', 'K')
 
 def folder_images(folder: str) -> List[str]:
     """The images of a folder, sorted; refuses a folder without any."""
-    images = sorted(osp.join(folder, name) for name in os.listdir(folder)
-                    if name.lower().endswith(IMAGE_SUFFIXES) and osp.isfile(osp.join(folder, name)))
+    images = sorted(
+        osp.join(folder, name) for name in os.listdir(folder)
+        if name.lower().endswith(IMAGE_SUFFIXES) and osp.isfile(osp.join(folder, name)))
     if not images:
         raise DemoInputError(f'image folder {folder!r} holds no image ({", ".join(IMAGE_SUFFIXES)})')
     return images
@@ -167,8 +183,10 @@ def folder_intrinsics(args: argparse.Namespace, images: List[str]) -> List[np.nd
         matrices = []
         for image in images:
             stem = osp.splitext(osp.basename(image))[0]
-            found = [osp.join(args.calib, stem + suffix) for suffix in CALIB_SUFFIXES
-                     if osp.isfile(osp.join(args.calib, stem + suffix))]
+            found = [
+                osp.join(args.calib, stem + suffix) for suffix in CALIB_SUFFIXES
+                if osp.isfile(osp.join(args.calib, stem + suffix))
+            ]
             if not found:
                 raise DemoInputError(f'no calibration for image {image!r}: expected {stem}.json or {stem}.txt in '
                                      f'--calib folder {args.calib!r}')
@@ -188,12 +206,13 @@ def folder_intrinsics(args: argparse.Namespace, images: List[str]) -> List[np.nd
             entry = data.get(name, data.get(osp.splitext(name)[0]))
             if entry is None:
                 raise DemoInputError(f'calibration file {args.calib!r} has no entry for image {name!r}')
-            matrix = np.asarray(entry.get('cam2img', entry.get('K')) if isinstance(entry, dict) else entry,
-                                dtype=np.float64)
+            matrix = np.asarray(
+                entry.get('cam2img', entry.get('K')) if isinstance(entry, dict) else entry, dtype=np.float64)
             if matrix.shape != (3, 3):
                 raise DemoInputError(f'calibration file {args.calib!r}: the entry of {name!r} is not a 3 x 3 K')
-            matrices.append(check_positive_intrinsics(
-                (matrix[0, 0], matrix[1, 1], matrix[0, 2], matrix[1, 2]), f'{args.calib} [{name}]'))
+            matrices.append(
+                check_positive_intrinsics((matrix[0, 0], matrix[1, 1], matrix[0, 2], matrix[1, 2]),
+                                          f'{args.calib} [{name}]'))
         return matrices
     return [read_calibration(args.calib)] * len(images)
 
@@ -212,9 +231,10 @@ def check_output_folder(path: Optional[str], flag: str) -> None:
 # ------------------------------------------------------------------------------------------------- model
 def build_model(config_path: str, checkpoint_path: str, device: str, branch: Optional[str]):
     """The config's model with the checkpoint's weights (strict: every key and shape must match)."""
+    from mmdet3d.registry import MODELS
     from mmengine.registry import init_default_scope
     from mmengine.runner.checkpoint import _load_checkpoint, _load_checkpoint_to_model
-    from mmdet3d.registry import MODELS
+
     from projects.SemiBEVSeg.semibevseg.engine import load_config
 
     try:
@@ -277,8 +297,11 @@ def prepare_inputs(cfg, image_path: str, K: np.ndarray) -> Dict:
     from mmengine.dataset import pseudo_collate
 
     pipeline_cfg = [step for step in cfg.test_dataloader.dataset.pipeline if step['type'] != 'LoadBEVLabel']
-    results = dict(img_path=image_path, cam2img=K.tolist(),
-                   sample_data_token=osp.splitext(osp.basename(image_path))[0], is_labeled=False)
+    results = dict(
+        img_path=image_path,
+        cam2img=K.tolist(),
+        sample_data_token=osp.splitext(osp.basename(image_path))[0],
+        is_labeled=False)
     try:
         packed = Compose(pipeline_cfg)(results)
     except (ValueError, FileNotFoundError) as error:
@@ -303,6 +326,7 @@ def field_of_view(cfg, K: np.ndarray, width: int) -> np.ndarray:
 def render(cfg, model, batch: Dict, image_path: str, label_path: Optional[str]):
     """Predict one prepared batch -> (panel RGB, probabilities, K of the network input, predicted classes)."""
     import cv2
+
     from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES, decode_bev_label
     from projects.SemiBEVSeg.semibevseg.visualization import draw_bev_panel
 
@@ -315,8 +339,13 @@ def render(cfg, model, batch: Dict, image_path: str, label_path: Optional[str]):
         gt_labels, gt_valid = decode_bev_label(cv2.imread(label_path, cv2.IMREAD_UNCHANGED))
     probs = sample.pred_bev_seg.probs.cpu().numpy()
     panel = draw_bev_panel(
-        np.ascontiguousarray(image), sample.pred_bev_seg.label, pred_probs=probs, gt_labels=gt_labels,
-        gt_valid=gt_valid, pred_valid=field_of_view(cfg, input_K, input_width), class_names=BEV_CLASSES,
+        np.ascontiguousarray(image),
+        sample.pred_bev_seg.label,
+        pred_probs=probs,
+        gt_labels=gt_labels,
+        gt_valid=gt_valid,
+        pred_valid=field_of_view(cfg, input_K, input_width),
+        class_names=BEV_CLASSES,
         title=f'{osp.basename(image_path)}  (input {input_width} x {input_height})')
     present = [name for name, mask in zip(BEV_CLASSES, sample.pred_bev_seg.label.cpu().numpy()) if mask.any()]
     return panel, probs, input_K, present
@@ -355,8 +384,7 @@ def run_folder(args: argparse.Namespace) -> None:
         stem = osp.splitext(osp.basename(image))[0]
         panel, probs, input_K, present = render(cfg, model, batch, image, None)
         out = osp.join(args.out, f'{stem}.png')
-        write_outputs(panel, probs, input_K, out,
-                      osp.join(args.save_probs, f'{stem}.npz') if args.save_probs else None)
+        write_outputs(panel, probs, input_K, out, osp.join(args.save_probs, f'{stem}.npz') if args.save_probs else None)
         print(f'wrote {out}: predicted classes {", ".join(present) or "none"}')
 
 
