@@ -14,6 +14,8 @@ from mmengine.config import Config
 from mmengine.hooks import Hook
 from mmengine.runner import Runner
 
+from projects.SemiBEVSeg.semibevseg.experiments.config_derivation import replace_data_roots, set_input_size
+
 REPO_ROOT = Path(__file__).resolve().parents[3]
 TRAIN_ITERS = 2
 # (W, H) about a third of nuScenes' 800 x 600 per axis; PON's depth bands follow the input's focal length
@@ -32,12 +34,9 @@ def tiny_config(path: str, converted: dict, work_dir: Path) -> Config:
     cfg = Config.fromfile(str(REPO_ROOT / path))
     labeled, unlabeled = cfg.train_dataloader.dataset.datasets
     labeled.ann_file, unlabeled.ann_file = converted['labeled_info'], converted['unlabeled_info']
-    datasets = [labeled, unlabeled, cfg.val_dataloader.dataset, cfg.test_dataloader.dataset]
-    for dataset in datasets:
-        dataset.data_root = converted['data_root']
-        for transform in dataset.pipeline:
-            if transform['type'] == 'Resize3D':
-                transform['scale'] = TINY_INPUT
+    for loader in ('train_dataloader', 'val_dataloader', 'test_dataloader'):
+        replace_data_roots(cfg[loader], converted['data_root'])
+        set_input_size(cfg[loader], TINY_INPUT)
     for loader in ('val_dataloader', 'test_dataloader'):
         cfg[loader].dataset.ann_file = converted['val_info']
         cfg[loader].dataset.indices = 2  # the first images of the val scene keep both evaluations short

@@ -10,6 +10,7 @@ from pathlib import Path
 from mmengine.runner import Runner
 
 from projects.SemiBEVSeg.semibevseg.engine import load_config
+from projects.SemiBEVSeg.semibevseg.experiments.config_derivation import replace_data_roots, set_input_size
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
 SUP_CONFIG = 'configs/bevformer/pon_bevformer-vt_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py'
@@ -28,12 +29,11 @@ def small_run_config(config: str, data: dict, work_dir: Path, labeled_ann_file: 
     cfg.work_dir = str(work_dir)
     cfg.train_dataloader.update(num_workers=0, persistent_workers=False)
     ann_files = [labeled_ann_file, unlabeled_ann_file]
+    replace_data_roots(cfg.train_dataloader, data['data_root'] + '/')
+    set_input_size(cfg.train_dataloader, INPUT_SIZE)
     for dataset, ann_file in zip(datasets_of(cfg.train_dataloader.dataset), ann_files):
         # Two samples per subset = one fixed batch: the loss falls within a few steps.
-        dataset.update(data_root=data['data_root'] + '/', ann_file=ann_file, indices=2)
-        for transform in dataset.pipeline:
-            if transform['type'] == 'Resize3D':
-                transform['scale'] = INPUT_SIZE
+        dataset.update(ann_file=ann_file, indices=2)
     cfg.train_cfg = dict(type='IterBasedTrainLoop', max_iters=TRAIN_ITERS, val_interval=TRAIN_ITERS + 1)
     for stage in ('val', 'test'):
         cfg[f'{stage}_dataloader'] = cfg[f'{stage}_cfg'] = cfg[f'{stage}_evaluator'] = None
