@@ -22,9 +22,7 @@ default_hooks = dict(
     visualization=dict(type='BEVSegVisualizationHook', draw=False))
 
 env_cfg = dict(
-    cudnn_benchmark=False,
-    mp_cfg=dict(mp_start_method='fork', opencv_num_threads=0),
-    dist_cfg=dict(backend='nccl'))
+    cudnn_benchmark=False, mp_cfg=dict(mp_start_method='fork', opencv_num_threads=0), dist_cfg=dict(backend='nccl'))
 
 vis_backends = [dict(type='LocalVisBackend'), dict(type='TensorboardVisBackend')]
 # No fixed name: each Runner gets its own visualizer (named after its experiment), so runs in one process

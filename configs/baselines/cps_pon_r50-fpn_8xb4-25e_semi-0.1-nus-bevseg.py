@@ -6,8 +6,8 @@
 # --cfg-options model.semi_test_cfg.predict_on=network_2).
 _base_ = ['./mean-teacher_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py', '../_base_/models/cps.py']
 
-model = dict(_base_.cps, _delete_=True, segmentor=_base_.model.segmentor,
-             data_preprocessor=_base_.model.data_preprocessor)
+model = dict(
+    _base_.cps, _delete_=True, segmentor=_base_.model.segmentor, data_preprocessor=_base_.model.data_preprocessor)
 
 custom_hooks = []
 val_cfg = dict(_delete_=True, type='ValLoop')

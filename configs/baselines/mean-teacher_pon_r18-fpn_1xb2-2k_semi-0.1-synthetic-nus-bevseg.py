@@ -3,8 +3,7 @@
 # with the segmentation consistency only (2e-3): no BEV-feature consistency, no conjoint rotation. It is
 # the base of the other CPU baselines, so all of them compare at equal data, schedule and seed.
 _base_ = [
-    '../semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
-    '../_base_/models/mean-teacher.py'
+    '../semibevseg/semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py', '../_base_/models/mean-teacher.py'
 ]
 
 # The test pipeline is the training one without ConjointRotation.

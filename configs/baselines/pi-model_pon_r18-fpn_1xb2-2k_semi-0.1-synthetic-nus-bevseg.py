@@ -1,10 +1,7 @@
 # Pi-Model baseline sized for a 2-core CPU on the synthetic world at 10 % labels: the method of
 # pi-model_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py on the CPU Mean Teacher
 # config's model, data and 2,000-iteration schedule.
-_base_ = [
-    './mean-teacher_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
-    '../_base_/models/pi-model.py'
-]
+_base_ = ['./mean-teacher_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py', '../_base_/models/pi-model.py']
 
 model = dict(_base_.model.segmentor, _delete_=True, **_base_.pi_model)
 

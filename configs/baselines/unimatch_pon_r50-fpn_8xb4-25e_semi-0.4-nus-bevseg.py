@@ -9,8 +9,13 @@ train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_datase
 
 iters_per_epoch = _base_.semi_iters_per_epoch['0.4']
 param_scheduler = [
-    dict(type='MultiStepLR', by_epoch=False, begin=0, end=_base_.num_epochs * iters_per_epoch,
-         milestones=[_base_.lr_step_epoch * iters_per_epoch], gamma=0.5)
+    dict(
+        type='MultiStepLR',
+        by_epoch=False,
+        begin=0,
+        end=_base_.num_epochs * iters_per_epoch,
+        milestones=[_base_.lr_step_epoch * iters_per_epoch],
+        gamma=0.5)
 ]
 train_cfg = dict(max_iters=_base_.num_epochs * iters_per_epoch, val_interval=iters_per_epoch)
 default_hooks = dict(checkpoint=dict(interval=iters_per_epoch))

@@ -19,8 +19,7 @@ test_pipeline = train_pipeline
 
 model = _base_.pon_cpu_r18_fpn
 
-train_dataloader = dict(
-    dataset=dict(ann_file='semibevseg_infos_train.json', pipeline=train_pipeline))
+train_dataloader = dict(dataset=dict(ann_file='semibevseg_infos_train.json', pipeline=train_pipeline))
 val_dataloader = dict(dataset=dict(pipeline=test_pipeline))
 test_dataloader = val_dataloader
 
@@ -32,6 +31,11 @@ test_cfg = dict(type='TestLoop')
 
 default_hooks = dict(
     logger=dict(interval=10),
-    checkpoint=dict(by_epoch=False, interval=_base_.cpu_val_interval, max_keep_ckpts=2, save_last=True,
-                    save_best='mIoU', rule='greater'))
+    checkpoint=dict(
+        by_epoch=False,
+        interval=_base_.cpu_val_interval,
+        max_keep_ckpts=2,
+        save_last=True,
+        save_best='mIoU',
+        rule='greater'))
 log_processor = dict(window_size=10)

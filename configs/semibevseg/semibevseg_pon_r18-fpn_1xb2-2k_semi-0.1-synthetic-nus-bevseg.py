@@ -39,9 +39,7 @@ model = dict(segmentor=_base_.pon_cpu_r18_fpn)
 optim_wrapper = _base_.cpu_optim_wrapper
 param_scheduler = _base_.cpu_param_scheduler
 train_cfg = _base_.cpu_train_cfg
-default_hooks = dict(
-    logger=dict(interval=10),
-    checkpoint=dict(interval=_base_.cpu_val_interval, max_keep_ckpts=2))
+default_hooks = dict(logger=dict(interval=10), checkpoint=dict(interval=_base_.cpu_val_interval, max_keep_ckpts=2))
 log_processor = dict(window_size=10)
 
 # The reference's EMA ramp (running mean of the student first), with its ceiling scaled to the short CPU

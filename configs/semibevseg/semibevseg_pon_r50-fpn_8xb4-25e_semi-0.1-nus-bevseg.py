@@ -29,13 +29,12 @@ bev_grid = _base_.bev_grid
 # pixels of the image it warped (conjoint_rotation_img_shape), the 1600 x 900 one here.
 load_image = dict(type='LoadBEVImage')
 load_label = dict(type='LoadBEVLabel', bev_grid=bev_grid)
-conjoint_rotation = dict(type='ConjointRotation', alpha_max=35.0, prob=0.5, border_mode='replicate',
-                         bev_grid=bev_grid)
+conjoint_rotation = dict(type='ConjointRotation', alpha_max=35.0, prob=0.5, border_mode='replicate', bev_grid=bev_grid)
 resize = dict(type='Resize3D', scale=input_size, keep_ratio=False)
 pack_inputs = dict(
     type='PackBEVSegInputs',
-    meta_keys=('cam2img', 'img_shape', 'ori_shape', 'img_path', 'sample_data_token', 'scene_name',
-               'keyframe_index', 'is_labeled', 'camera', 'conjoint_rotation_angle', 'conjoint_rotation_homography',
+    meta_keys=('cam2img', 'img_shape', 'ori_shape', 'img_path', 'sample_data_token', 'scene_name', 'keyframe_index',
+               'is_labeled', 'camera', 'conjoint_rotation_angle', 'conjoint_rotation_homography',
                'conjoint_rotation_img_shape'))
 train_pipeline = [load_image, load_label, conjoint_rotation, resize, pack_inputs]
 labeled_dataset = dict(
@@ -59,8 +58,7 @@ train_dataloader = dict(
     persistent_workers=True,
     sampler=dict(type='mmdet.MultiSourceSampler', batch_size=batch_size, source_ratio=[1, 1]),
     # The info files' metainfo differ in their subset name only.
-    dataset=dict(type='LabeledUnlabeledDataset', datasets=[labeled_dataset, unlabeled_dataset],
-                 ignore_keys=['subset']))
+    dataset=dict(type='LabeledUnlabeledDataset', datasets=[labeled_dataset, unlabeled_dataset], ignore_keys=['subset']))
 
 segmentor = _base_.model
 model = dict(
@@ -82,5 +80,5 @@ model = dict(
 custom_hooks = [dict(type='EMAWarmupMeanTeacherHook', max_decay=0.999, interval=1, skip_buffer=False)]
 
 default_hooks = dict(
-    checkpoint=dict(by_epoch=False, interval=_base_.iters_per_epoch, save_last=True,
-                    save_best='teacher/mIoU', rule='greater'))
+    checkpoint=dict(
+        by_epoch=False, interval=_base_.iters_per_epoch, save_last=True, save_best='teacher/mIoU', rule='greater'))

@@ -34,8 +34,12 @@ def segmentor_of(cfg: Config) -> dict:
 
 def consistency_weight(cfg: Config) -> float:
     model = cfg.model
-    loss = {'SemiBEVSegmentor': 'seg_consistency_loss', 'PiModelSegmentor': 'consistency_loss',
-            'CPSSegmentor': 'pseudo_label_loss', 'UniMatchSegmentor': 'pseudo_label_loss'}[model.type]
+    loss = {
+        'SemiBEVSegmentor': 'seg_consistency_loss',
+        'PiModelSegmentor': 'consistency_loss',
+        'CPSSegmentor': 'pseudo_label_loss',
+        'UniMatchSegmentor': 'pseudo_label_loss'
+    }[model.type]
     return model[loss].loss_weight
 
 
@@ -55,8 +59,7 @@ def same_training_data(cfg: Config, reference: Config) -> None:
 
 @pytest.mark.parametrize('ratio', RATIOS)
 @pytest.mark.parametrize('method', METHODS)
-def test_nuscenes_baselines_use_the_methods_data_and_schedule_and_the_papers_weights(method: str,
-                                                                                    ratio: str) -> None:
+def test_nuscenes_baselines_use_the_methods_data_and_schedule_and_the_papers_weights(method: str, ratio: str) -> None:
     cfg = nuscenes_config(method, ratio)
     reference = load(f'configs/semibevseg/semibevseg_pon_r50-fpn_8xb4-25e_semi-{ratio}-nus-bevseg.py')
     same_training_data(cfg, reference)
@@ -87,9 +90,11 @@ def test_each_method_is_evaluated_the_way_its_networks_allow(method: str) -> Non
         assert cfg.model.pseudo_label_loss.confidence_threshold == 0.95
         assert tuple(cfg.model.stream_weights) == (0.25, 0.25, 0.5)
         # Strong views keep the image-to-BEV geometry: photometric perturbations only.
-        assert {p['type'] for p in cfg.model.strong_perturbations} == {
-            'ColourJitterPerturbation', 'RandomGrayscalePerturbation', 'GaussianBlurPerturbation',
-            'RandomErasingPerturbation'}
+        assert {p['type']
+                for p in cfg.model.strong_perturbations} == {
+                    'ColourJitterPerturbation', 'RandomGrayscalePerturbation', 'GaussianBlurPerturbation',
+                    'RandomErasingPerturbation'
+                }
 
 
 @pytest.mark.parametrize('method', METHODS)

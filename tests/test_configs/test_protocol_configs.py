@@ -62,6 +62,7 @@ def test_methods_differ_only_in_their_delta(ratio: float) -> None:
 
 
 def test_conjoint_rotation_where_the_method_has_it_and_the_same_one() -> None:
+
     def rotation(cfg: Config, index: int = 0) -> list:
         dataset = cfg.train_dataloader.dataset
         pipeline = (dataset.datasets[index] if dataset.type == 'LabeledUnlabeledDataset' else dataset).pipeline

@@ -7,8 +7,8 @@ import pytest
 from mmengine.config import Config
 
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
-TRAINING_CONFIGS = sorted(path for path in glob.glob(osp.join(REPO_ROOT, 'configs', '**', '*.py'), recursive=True)
-                          if '_base_' not in path)
+TRAINING_CONFIGS = sorted(
+    path for path in glob.glob(osp.join(REPO_ROOT, 'configs', '**', '*.py'), recursive=True) if '_base_' not in path)
 
 
 @pytest.mark.parametrize('path', TRAINING_CONFIGS, ids=lambda path: osp.relpath(path, REPO_ROOT))
@@ -30,8 +30,8 @@ def test_cpu_method_configs_train_the_sup_only_head_losses() -> None:
         assert segmentor.head.loss == sup_only.model.head.loss, osp.basename(path)
 
 
-@pytest.mark.parametrize('path', [path for path in TRAINING_CONFIGS if '_1xb2-2k_' in path],
-                         ids=lambda path: osp.basename(path))
+@pytest.mark.parametrize(
+    'path', [path for path in TRAINING_CONFIGS if '_1xb2-2k_' in path], ids=lambda path: osp.basename(path))
 def test_cpu_configs_iterations_follow_the_cpu_schedule(path: str) -> None:
     # Every CPU config (sup-only, Semi-BEVseg, the baselines, both view transformers) trains the schedule of
     # _base_/schedules/cpu-adam-lr1e-3_2k.py: lr step at 3/4 of the run, a validation and checkpoint per interval.
@@ -43,8 +43,8 @@ def test_cpu_configs_iterations_follow_the_cpu_schedule(path: str) -> None:
     assert cfg.train_cfg.val_interval == cfg.default_hooks.checkpoint.interval == cfg.cpu_val_interval
 
 
-@pytest.mark.parametrize('path', [path for path in TRAINING_CONFIGS if '-25e_' in path],
-                         ids=lambda path: osp.relpath(path, REPO_ROOT))
+@pytest.mark.parametrize(
+    'path', [path for path in TRAINING_CONFIGS if '-25e_' in path], ids=lambda path: osp.relpath(path, REPO_ROOT))
 def test_epoch_configs_iterations_derive_from_iters_per_epoch(path: str) -> None:
     cfg = Config.fromfile(path)
     iters_per_epoch = cfg.iters_per_epoch

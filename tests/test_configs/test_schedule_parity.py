@@ -13,8 +13,9 @@ from mmengine.config import Config
 
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
 CONFIG_ROOT = osp.join(REPO_ROOT, 'configs')
-SUP_ONLY = sorted(path for path in glob.glob(osp.join(CONFIG_ROOT, '**', '*_sup-*-nus-bevseg.py'), recursive=True)
-                  if 'synthetic' not in path)
+SUP_ONLY = sorted(
+    path for path in glob.glob(osp.join(CONFIG_ROOT, '**', '*_sup-*-nus-bevseg.py'), recursive=True)
+    if 'synthetic' not in path)
 # Labeled images of the PON nuScenes train split at ratio p: 698 scenes x int(40 p) keyframes x 6 cameras.
 NUM_TRAIN, NUM_SCENES, NUM_CAMERAS = 168048, 698, 6
 

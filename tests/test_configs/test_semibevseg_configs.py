@@ -23,7 +23,6 @@ TINY_SEGMENTOR_DELTA = dict(
     decoder=dict(in_channels=16, channels=16, num_blocks=(1, 1), norm_cfg=dict(type='GN', num_groups=4)),
     head=dict(in_channels=32))
 
-
 COMPONENT_RATIOS = ('0.05', '0.1', '0.2', '0.4')
 PAPER_COMPONENT_ROWS = ('sc', 'sc-fc', 'cr', 'sc-cr')
 ALPHA_SWEEP = (15, 25, 45, 55)  # 35 deg is the method's own config
@@ -109,8 +108,8 @@ def test_the_method_is_what_the_paper_says() -> None:
         rotation = step_of(dataset.pipeline, 'ConjointRotation')
         assert (rotation.alpha_max, rotation.prob, rotation.border_mode) == (35.0, 0.5, 'replicate')
         # Before the resize, as in the paper: the warp runs on the 1600 x 900 image with its own K.
-        assert [step['type'] for step in dataset.pipeline] == [
-            'LoadBEVImage', 'LoadBEVLabel', 'ConjointRotation', 'Resize3D', 'PackBEVSegInputs']
+        assert [step['type'] for step in dataset.pipeline
+                ] == ['LoadBEVImage', 'LoadBEVLabel', 'ConjointRotation', 'Resize3D', 'PackBEVSegInputs']
         pack = step_of(dataset.pipeline, 'PackBEVSegInputs')
         assert {'conjoint_rotation_homography', 'conjoint_rotation_img_shape', 'img_shape'} <= set(pack.meta_keys)
 
@@ -133,8 +132,8 @@ def test_a_child_changes_the_rotation_by_name_in_both_datasets() -> None:
 
 
 def ablation(tag: str, ratio: str = '0.1'):
-    return load_config(osp.join(CONFIG_DIR, 'ablations',
-                                f'semibevseg-{tag}_pon_r50-fpn_8xb4-25e_semi-{ratio}-nus-bevseg.py'))
+    return load_config(
+        osp.join(CONFIG_DIR, 'ablations', f'semibevseg-{tag}_pon_r50-fpn_8xb4-25e_semi-{ratio}-nus-bevseg.py'))
 
 
 def method(ratio: str):
@@ -146,9 +145,10 @@ COMPONENT_ROWS = [('sc', True, False, False), ('fc', False, True, False), ('cr',
                   ('suponly', False, False, False)]
 
 
-@pytest.mark.parametrize('tag, seg, feature, rotation, ratio', [
-    (*row, ratio) for ratio in COMPONENT_RATIOS for row in COMPONENT_ROWS
-    if ratio == '0.1' or row[0] in PAPER_COMPONENT_ROWS])  # fc, fc-cr, suponly: 10 % extras
+@pytest.mark.parametrize(
+    'tag, seg, feature, rotation, ratio',
+    [(*row, ratio) for ratio in COMPONENT_RATIOS
+     for row in COMPONENT_ROWS if ratio == '0.1' or row[0] in PAPER_COMPONENT_ROWS])  # fc, fc-cr, suponly: 10 % extras
 def test_component_ablation_rows_switch_exactly_their_components(tag, seg, feature, rotation, ratio) -> None:
     cfg, reference = ablation(tag, ratio), method(ratio)
     assert (cfg.model.seg_consistency_loss is not None) == seg
@@ -170,8 +170,8 @@ def test_twenty_percent_rows_change_only_their_part() -> None:
         assert cfg.train_cfg == reference.train_cfg and cfg.param_scheduler == reference.param_scheduler
         assert cfg.custom_hooks == reference.custom_hooks and cfg.model.segmentor == reference.model.segmentor
         pipelines = [d.pipeline for d in cfg.train_dataloader.dataset.datasets]
-        assert [d.ann_file for d in cfg.train_dataloader.dataset.datasets] == [
-            d.ann_file for d in reference.train_dataloader.dataset.datasets]
+        assert [d.ann_file for d in cfg.train_dataloader.dataset.datasets
+                ] == [d.ann_file for d in reference.train_dataloader.dataset.datasets]
         for pipeline in pipelines:  # the untouched steps stay as they were, in their order
             assert [step['type'] for step in pipeline if step['type'] not in ('ConjointRotation', 'RandomApply')] \
                 == ['LoadBEVImage', 'LoadBEVLabel', 'Resize3D', 'PackBEVSegInputs']
@@ -216,8 +216,8 @@ def test_comparison_rows_replace_only_their_part() -> None:
         assert cfg.model.bev_augmentation.type == 'BEVSpaceAugmentation' and cfg.model.bev_augmentation[key] > 0
         assert all(step_of(d.pipeline, 'ConjointRotation').prob == 0.0 for d in cfg.train_dataloader.dataset.datasets)
     assert [p.type for p in ablation('pert-colourjitter').model.perturbations] == ['ColourJitterPerturbation']
-    assert [p.type for p in ablation('pert-flip-colourjitter').model.perturbations] == [
-        'HorizontalFlipPerturbation', 'ColourJitterPerturbation']
+    assert [p.type for p in ablation('pert-flip-colourjitter').model.perturbations
+            ] == ['HorizontalFlipPerturbation', 'ColourJitterPerturbation']
     for tag in ('aug-cutout', 'pert-colourjitter', 'border-zero'):
         cfg = ablation(tag)
         assert cfg.model.segmentor == main.model.segmentor and cfg.train_cfg == main.train_cfg

@@ -20,4 +20,5 @@ pon_cpu_r18_fpn = dict(
     head=dict(
         in_channels=64,
         class_priors='nuscenes',
-        loss=[dict(type='BEVDiceLoss', use_valid_mask=True), dict(type='ClassWeightedBCELoss')]))
+        loss=[dict(type='BEVDiceLoss', use_valid_mask=True),
+              dict(type='ClassWeightedBCELoss')]))

@@ -5,8 +5,8 @@
 # weighted 0.25 / 0.25 / 0.5 as UniMatch, times 1e-3 (BCE).
 unimatch = dict(
     type='UniMatchSegmentor',
-    pseudo_label_loss=dict(type='BEVPseudoLabelLoss', threshold=0.5, confidence_threshold=0.95, criterion='bce',
-                           loss_weight=1e-3),
+    pseudo_label_loss=dict(
+        type='BEVPseudoLabelLoss', threshold=0.5, confidence_threshold=0.95, criterion='bce', loss_weight=1e-3),
     strong_perturbations=[
         dict(type='ColourJitterPerturbation', brightness=0.5, contrast=0.5, saturation=0.5, hue=0.25),
         dict(type='RandomGrayscalePerturbation', prob=0.2),

@@ -11,11 +11,15 @@ iters_per_epoch = 5251
 
 optim_wrapper = dict(type='OptimWrapper', optimizer=dict(type='Adam', lr=1e-4))
 param_scheduler = [
-    dict(type='MultiStepLR', by_epoch=False, begin=0, end=_base_.num_epochs * iters_per_epoch,
-         milestones=[_base_.lr_step_epoch * iters_per_epoch], gamma=0.5)
+    dict(
+        type='MultiStepLR',
+        by_epoch=False,
+        begin=0,
+        end=_base_.num_epochs * iters_per_epoch,
+        milestones=[_base_.lr_step_epoch * iters_per_epoch],
+        gamma=0.5)
 ]
-train_cfg = dict(type='IterBasedTrainLoop', max_iters=_base_.num_epochs * iters_per_epoch,
-                 val_interval=iters_per_epoch)
+train_cfg = dict(type='IterBasedTrainLoop', max_iters=_base_.num_epochs * iters_per_epoch, val_interval=iters_per_epoch)
 val_cfg = dict(type='ValLoop')
 test_cfg = dict(type='TestLoop')
 

@@ -9,7 +9,9 @@ cpu_val_interval = 500
 # bfloat16 autocast where the CPU has AMX / AVX512-BF16 (float32 otherwise; the log says which), see
 # docs/results.md for the speed and the float32-vs-bfloat16 accuracy comparison.
 cpu_optim_wrapper = dict(
-    type='MixedPrecisionOptimWrapper', dtype='auto', optimizer=dict(type='Adam', lr=1e-3),
+    type='MixedPrecisionOptimWrapper',
+    dtype='auto',
+    optimizer=dict(type='Adam', lr=1e-3),
     clip_grad=dict(max_norm=10.0))
 cpu_param_scheduler = [
     dict(type='MultiStepLR', by_epoch=False, begin=0, end=cpu_max_iters, milestones=[cpu_lr_step], gamma=0.5)

@@ -21,11 +21,15 @@ iters_per_epoch = _base_.semi_iters_per_epoch['0.1']
 
 optim_wrapper = dict(type='OptimWrapper', optimizer=dict(type='Adam', lr=1e-4))
 param_scheduler = [
-    dict(type='MultiStepLR', by_epoch=False, begin=0, end=_base_.num_epochs * iters_per_epoch,
-         milestones=[_base_.lr_step_epoch * iters_per_epoch], gamma=0.5)
+    dict(
+        type='MultiStepLR',
+        by_epoch=False,
+        begin=0,
+        end=_base_.num_epochs * iters_per_epoch,
+        milestones=[_base_.lr_step_epoch * iters_per_epoch],
+        gamma=0.5)
 ]
-train_cfg = dict(type='IterBasedTrainLoop', max_iters=_base_.num_epochs * iters_per_epoch,
-                 val_interval=iters_per_epoch)
+train_cfg = dict(type='IterBasedTrainLoop', max_iters=_base_.num_epochs * iters_per_epoch, val_interval=iters_per_epoch)
 # Evaluates the teacher and the student; metrics arrive as teacher/<key> and student/<key>.
 val_cfg = dict(type='mmdet.TeacherStudentValLoop')
 test_cfg = dict(type='TestLoop')

@@ -6,5 +6,6 @@
 # before any protocol run, not tuned.
 _base_ = ['./semibevseg_pon_r18-fpn_1xb2-protocol_semi-0.1-synthetic-3way.py']
 
-model = dict(semi_train_cfg=dict(
-    consistency_relative_to_supervised=dict(loss_seg_consistency=1.0, loss_feature_consistency=0.1)))
+model = dict(
+    semi_train_cfg=dict(
+        consistency_relative_to_supervised=dict(loss_seg_consistency=1.0, loss_feature_consistency=0.1)))

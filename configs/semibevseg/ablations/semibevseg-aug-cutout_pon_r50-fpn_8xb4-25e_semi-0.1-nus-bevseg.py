@@ -7,8 +7,7 @@ cutout = dict(
     type='RandomApply',
     prob=0.5,
     transforms=[
-        dict(type='mmdet.CutOut', n_holes=(1, 5),
-             cutout_ratio=[(0.05, 0.05), (0.1, 0.1), (0.15, 0.15), (0.2, 0.2)])
+        dict(type='mmdet.CutOut', n_holes=(1, 5), cutout_ratio=[(0.05, 0.05), (0.1, 0.1), (0.15, 0.15), (0.2, 0.2)])
     ])
 # In place of ConjointRotation.
 train_pipeline = [_base_.load_image, _base_.load_label, cutout, _base_.resize, _base_.pack_inputs]

@@ -5,5 +5,6 @@
 _base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py']
 
 model = dict(
-    perturbations=[dict(type='HorizontalFlipPerturbation'), dict(type='ColourJitterPerturbation')],
+    perturbations=[dict(type='HorizontalFlipPerturbation'),
+                   dict(type='ColourJitterPerturbation')],
     feature_consistency_loss=None)

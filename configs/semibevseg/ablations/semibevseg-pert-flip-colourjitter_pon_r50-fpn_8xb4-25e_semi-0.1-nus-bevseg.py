@@ -2,5 +2,4 @@
 # Otherwise the method at 10 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py).
 _base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
 
-model = dict(perturbations=[dict(type='HorizontalFlipPerturbation'),
-                            dict(type='ColourJitterPerturbation')])
+model = dict(perturbations=[dict(type='HorizontalFlipPerturbation'), dict(type='ColourJitterPerturbation')])

@@ -3,5 +3,4 @@
 # the paper runs this ablation at 20 %.
 _base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py']
 
-model = dict(perturbations=[dict(type='HorizontalFlipPerturbation'),
-                            dict(type='ColourJitterPerturbation')])
+model = dict(perturbations=[dict(type='HorizontalFlipPerturbation'), dict(type='ColourJitterPerturbation')])

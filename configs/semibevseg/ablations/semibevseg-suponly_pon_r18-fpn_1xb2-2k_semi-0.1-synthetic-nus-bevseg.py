@@ -1,10 +1,7 @@
 # Sup-only inside the semi framework on the CPU-sized synthetic setting: no consistency, no conjoint
 # rotation; the same labeled batches as the method, and an EMA teacher of the supervised student, so the
 # method's teacher can be compared with an EMA of plain supervision at equal iterations.
-_base_ = [
-    '../semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py',
-    '../../_base_/models/semi-sup-only.py'
-]
+_base_ = ['../semibevseg_pon_r18-fpn_1xb2-2k_semi-0.1-synthetic-nus-bevseg.py', '../../_base_/models/semi-sup-only.py']
 
 model = _base_.sup_only
 # ConjointRotation with prob 0 returns every sample untouched (no warp).

@@ -1,10 +1,7 @@
 # Sup-only inside the semi framework: no consistency, no conjoint rotation; the same labeled
 # batches as the method, the teacher an EMA of the supervised student.
 # Otherwise the method at 10 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py).
-_base_ = [
-    '../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py',
-    '../../_base_/models/semi-sup-only.py'
-]
+_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py', '../../_base_/models/semi-sup-only.py']
 
 model = _base_.sup_only
 # ConjointRotation with prob 0 returns every sample untouched (no warp).

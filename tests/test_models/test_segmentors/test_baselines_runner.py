@@ -50,8 +50,8 @@ def tiny_config(path: str, converted: dict, work_dir: Path) -> Config:
     cfg.train_cfg.val_interval = TRAIN_ITERS
     cfg.default_hooks.logger.interval = 1
     cfg.log_processor.window_size = 1
-    cfg.visualizer = dict(type='Visualizer', vis_backends=[dict(type='LocalVisBackend')],
-                          name=f'visualizer-{work_dir.name}')
+    cfg.visualizer = dict(
+        type='Visualizer', vis_backends=[dict(type='LocalVisBackend')], name=f'visualizer-{work_dir.name}')
     cfg.log_level = 'WARNING'  # no per-parameter initialisation report
     cfg.work_dir = str(work_dir)
     return cfg

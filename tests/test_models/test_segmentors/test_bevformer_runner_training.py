@@ -23,8 +23,7 @@ def datasets_of(dataset_cfg: dict) -> list:
     return list(dataset_cfg['datasets']) if 'datasets' in dataset_cfg else [dataset_cfg]
 
 
-def small_run_config(config: str, data: dict, work_dir: Path, labeled_ann_file: str,
-                     unlabeled_ann_file: str = None):
+def small_run_config(config: str, data: dict, work_dir: Path, labeled_ann_file: str, unlabeled_ann_file: str = None):
     cfg = load_config(str(REPO_ROOT / config))
     cfg.work_dir = str(work_dir)
     cfg.train_dataloader.update(num_workers=0, persistent_workers=False)

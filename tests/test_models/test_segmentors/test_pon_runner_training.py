@@ -17,14 +17,19 @@ def data_options(converted: dict) -> list:
     options = []
     for loader in ('train_dataloader', 'val_dataloader', 'test_dataloader'):
         # One process, no workers: the 2-core test machine is shared.
-        options += [f'{loader}.dataset.data_root={root}', f'{loader}.num_workers=0',
-                    f'{loader}.persistent_workers=False']
+        options += [
+            f'{loader}.dataset.data_root={root}', f'{loader}.num_workers=0', f'{loader}.persistent_workers=False'
+        ]
     return options
 
 
 def run_tool(args: list, tmp_path: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ, OMP_NUM_THREADS='1', MKL_NUM_THREADS='1')
-    result = subprocess.run([sys.executable, *args], cwd=REPO_ROOT, env=env, capture_output=True, text=True,
+    result = subprocess.run([sys.executable, *args],
+                            cwd=REPO_ROOT,
+                            env=env,
+                            capture_output=True,
+                            text=True,
                             timeout=1200)
     (tmp_path / f'{Path(args[0]).stem}.log').write_text(result.stdout + result.stderr)
     assert result.returncode == 0, (result.stdout + result.stderr)[-4000:]
@@ -43,12 +48,15 @@ def test_cpu_config_loss_falls_and_test_tool_prints_the_iou_table(converted_synt
     train_options = data_options(converted_synthetic) + [
         f'train_cfg.max_iters={TRAIN_ITERS}', f'train_cfg.val_interval={TRAIN_ITERS}',
         f'default_hooks.checkpoint.interval={TRAIN_ITERS}', 'default_hooks.logger.interval=1',
-        'log_processor.window_size=1']
-    trained = run_tool(['tools/train.py', CPU_CONFIG, '--work-dir', str(work_dir), '--cfg-options', *train_options],
-                       tmp_path)
+        'log_processor.window_size=1'
+    ]
+    trained = run_tool(['tools/train.py', CPU_CONFIG, '--work-dir',
+                        str(work_dir), '--cfg-options', *train_options], tmp_path)
     # The CPU config trains in bfloat16 where the CPU has it, float32 otherwise, and the log says which.
-    precision_lines = [line for line in (trained.stdout + trained.stderr).splitlines()
-                       if 'MixedPrecisionOptimWrapper: training in' in line]
+    precision_lines = [
+        line for line in (trained.stdout + trained.stderr).splitlines()
+        if 'MixedPrecisionOptimWrapper: training in' in line
+    ]
     assert len(precision_lines) == 1 and ('bfloat16' in precision_lines[0] or 'float32' in precision_lines[0])
 
     losses = logged_losses(work_dir)
@@ -63,8 +71,12 @@ def test_cpu_config_loss_falls_and_test_tool_prints_the_iou_table(converted_synt
     checkpoint = work_dir / f'iter_{TRAIN_ITERS}.pth'
     assert checkpoint.is_file()
     metrics_file = tmp_path / 'metrics.json'
-    result = run_tool(['tools/test.py', CPU_CONFIG, str(checkpoint), '--work-dir', str(tmp_path / 'test'),
-                       '--out-metrics', str(metrics_file), '--cfg-options', *data_options(converted_synthetic)], tmp_path)
+    result = run_tool([
+        'tools/test.py', CPU_CONFIG,
+        str(checkpoint), '--work-dir',
+        str(tmp_path / 'test'), '--out-metrics',
+        str(metrics_file), '--cfg-options', *data_options(converted_synthetic)
+    ], tmp_path)
     output = result.stdout + result.stderr
     assert 'BEV segmentation IoU (%)' in output
     for class_name in ('drivable_area', 'walkway', 'car', 'pedestrian', 'barrier', 'mIoU'):

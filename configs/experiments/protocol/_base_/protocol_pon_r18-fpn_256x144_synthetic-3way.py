@@ -66,11 +66,21 @@ protocol_test_pipeline = [
 ]
 protocol_val_dataloader = dict(
     num_workers=protocol_num_workers,
-    dataset=dict(data_root=protocol_data_root, ann_file='semibevseg_infos_val.json', pipeline=protocol_test_pipeline,
-                 indices=protocol_val_indices))
+    dataset=dict(
+        data_root=protocol_data_root,
+        ann_file='semibevseg_infos_val.json',
+        pipeline=protocol_test_pipeline,
+        indices=protocol_val_indices))
 protocol_test_dataloader = dict(
     num_workers=protocol_num_workers,
     dataset=dict(data_root=protocol_data_root, ann_file='semibevseg_infos_test.json', pipeline=protocol_test_pipeline))
-protocol_param_scheduler = [dict(type='MultiStepLR', by_epoch=False, begin=0, end=protocol_max_iters,
-                                 milestones=[protocol_lr_milestone], gamma=0.5)]
+protocol_param_scheduler = [
+    dict(
+        type='MultiStepLR',
+        by_epoch=False,
+        begin=0,
+        end=protocol_max_iters,
+        milestones=[protocol_lr_milestone],
+        gamma=0.5)
+]
 protocol_train_cfg = dict(max_iters=protocol_max_iters, val_interval=protocol_val_interval)

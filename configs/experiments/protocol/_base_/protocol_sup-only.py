@@ -2,8 +2,9 @@
 # its model, losses, optimiser and runtime, whatever precision that config trains in) with the protocol's
 # world, input, schedule and evaluation (protocol_pon_r18-fpn_256x144_synthetic-3way.py), trained on the
 # labeled subset only (2 labeled images per iteration). Methods: sup-only, sup-only-cr (the children).
-_base_ = ['../../../pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py',
-          './protocol_pon_r18-fpn_256x144_synthetic-3way.py']
+_base_ = [
+    '../../../pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py', './protocol_pon_r18-fpn_256x144_synthetic-3way.py'
+]
 
 data_root = _base_.protocol_data_root
 input_size = _base_.protocol_input_size
@@ -22,5 +23,11 @@ param_scheduler = _base_.protocol_param_scheduler
 train_cfg = dict(_base_.protocol_train_cfg, type='IterBasedTrainLoop')
 # A checkpoint at every validation (the resume point of a stopped protocol), the last one and the best on
 # the validation scenes.
-default_hooks = dict(checkpoint=dict(by_epoch=False, interval=_base_.protocol_val_interval, max_keep_ckpts=1,
-                                     save_last=True, save_best='mIoU', rule='greater'))
+default_hooks = dict(
+    checkpoint=dict(
+        by_epoch=False,
+        interval=_base_.protocol_val_interval,
+        max_keep_ckpts=1,
+        save_last=True,
+        save_best='mIoU',
+        rule='greater'))
