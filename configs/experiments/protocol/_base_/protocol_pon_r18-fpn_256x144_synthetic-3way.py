@@ -28,16 +28,16 @@
 # work landed), and about half that with bf16 autocast + channels_last, which the protocol inherits from the
 # CPU configs (their optim_wrapper: MixedPrecisionOptimWrapper, dtype auto; the speed target is <= 0.5x).
 # Schedule: sup-only at 400 x 300 on all 720 images of the default world flattened at ~1,500 iterations,
-# about 4 epochs of its labeled set (README); 1,600 iterations are 7.4 epochs of the 432 labeled images at
-# 10 % and 14.8 of the 216 at 5 %. Measured with bf16 on free cores: ~0.6 s per sup-only and ~1.4 s per semi
-# iteration, so one seed of the grid at one ratio (2 sup + 3 semi runs, 8 validations on 103 images, final
-# and best checkpoints on 720 test images) is ~2.5 h, the whole grid ~15 h over several sessions
-# (compare.py resumes run by run; --max-runs).
-# Check the first run's seconds_per_iter in results.json before planning the rest; if sup-only's validation
-# curve is still climbing at the end, raise protocol_max_iters here (every method follows).
-# Raised from 800 to 1,600 (lr step 600 -> 1,200, validation every 100 -> 200) after the first run: sup-only
-# at 10 %, seed 0, 800 iterations climbed on the validation scenes to the end (4.2 -> 8.8 mIoU, +0.9 in its
-# last 200 iterations; docs/results.md keeps that run's numbers). Decided on the validation curve only.
+# about 4 epochs of its labeled set (README). Measured with bf16 on free cores: ~0.6 s per sup-only and ~1.4 s
+# per semi iteration. Check the first run's seconds_per_iter in results.json before planning the rest; if
+# sup-only's validation curve is still climbing at the end, raise protocol_max_iters here (every method
+# follows). History, decided on validation curves only (test numbers of superseded runs are kept in
+# docs/results.md and results/protocol_superseded/):
+# - 800 iterations (lr step 600): sup-only 10 % seed 0 climbed to the end (4.2 -> 8.8 mIoU).
+# - 1,600 (lr step 1,200, validation every 200): 5.5, 6.7, 8.0, 8.4, 8.1 at lr 1e-3 (a plateau from ~800),
+#   then 10.0, 10.5, 12.3 after the step: still climbing by 1.8 in its last 200 iterations.
+# - now 3,200 (lr step 2,400, validation every 400): 14.8 epochs of the 432 labeled images at 10 %, ~35 min
+#   per sup-only and ~80 min per semi run; the 10 % grid of one seed (5 methods) is ~5 h.
 protocol_data_root = 'data/synthetic-3way/'
 protocol_input_size = (256, 144)  # (W, H)
 protocol_reference_focal_length = 201.6
@@ -46,9 +46,9 @@ protocol_bev_grid = dict(x_min=-25.0, x_max=25.0, z_min=1.0, z_max=50.0, resolut
 # Schedule, equal for every method: iterations of 2 labeled images (+ 2 unlabeled for the semi methods),
 # Adam 1e-3 (the CPU configs'), lr x0.5 at 3/4 of the run, validation (and a checkpoint, so a stopped run
 # resumes) every protocol_val_interval iterations.
-protocol_max_iters = 1600
-protocol_val_interval = 200
-protocol_lr_milestone = 1200
+protocol_max_iters = 3200
+protocol_val_interval = 400
+protocol_lr_milestone = 2400
 
 # Validation (model selection, curves): every 7th image of the 720 of the 3 validation scenes (7 and the 6
 # cameras are coprime, so every camera appears equally often): 103 images, seconds per validation. The final
