@@ -11,7 +11,7 @@ import glob
 import json
 import math
 import os.path as osp
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import matplotlib
 
@@ -150,15 +150,7 @@ def plot_curves(runs: Dict[str, Tuple[Records, Records]], out: str, title: str =
         axes[1].set_title('unlabeled losses (weighted)')
         if any(axes[1].get_lines()):
             axes[1].set_yscale('log')
-    for ax in axes:
-        ax.set_xlabel('iteration')
-        ax.grid(alpha=0.3)
-        if ax.get_lines():
-            ax.legend(fontsize=8)
-    if title:
-        figure.suptitle(title)
-    figure.tight_layout()
-    write_figure_atomic(out, figure)
+    _finish_and_write(figure, axes, title, out)
     return plotted
 
 
@@ -198,15 +190,21 @@ def plot_keys(runs: Dict[str, Tuple[Records, Records]], keys: Sequence[str], out
                 axes.plot(*zip(*points), marker='o' if is_val else None, label=name)
                 plotted.append(f'{name}: {key}')
         axes.set_title(key)
-        axes.set_xlabel('iteration')
-        axes.grid(alpha=0.3)
-        if axes.get_lines():
-            axes.legend(fontsize=8)
+    _finish_and_write(figure, figure.axes, title, out)
+    return plotted
+
+
+def _finish_and_write(figure: Figure, axes: Sequence, title: Optional[str], out: str) -> None:
+    """Iteration x-labels, grids and legends on ``axes``, the optional title, then the PNG written atomically."""
+    for ax in axes:
+        ax.set_xlabel('iteration')
+        ax.grid(alpha=0.3)
+        if ax.get_lines():
+            ax.legend(fontsize=8)
     if title:
         figure.suptitle(title)
     figure.tight_layout()
     write_figure_atomic(out, figure)
-    return plotted
 
 
 def train_time_summary(train: Records) -> Dict[str, float]:
