@@ -6,6 +6,7 @@ from mmdet3d.registry import MODELS
 from mmdet3d.structures import Det3DDataSample
 from mmdet3d.utils import register_all_modules
 from mmengine.structures import PixelData
+from test_semi_bev_segmentor import semi_cfg, tiny_segmentor_cfg
 
 import projects.SemiBEVSeg.semibevseg  # noqa: F401  (registers the components)
 
@@ -14,33 +15,8 @@ K = [[200.0, 0.0, 131.0], [0.0, 190.0, 60.0], [0.0, 0.0, 1.0]]
 
 
 def tiny_model_cfg() -> dict:
-    """The PON architecture at toy width (ResNet-18, 32-channel FPN, 16-channel BEV feature)."""
-    return dict(
-        type='BEVSegmentor',
-        data_preprocessor=dict(
-            type='Det3DDataPreprocessor',
-            mean=[123.675, 116.28, 103.53],
-            std=[58.395, 57.12, 57.375],
-            bgr_to_rgb=True,
-            pad_size_divisor=1),
-        backbone=dict(type='GroupNormResNet', depth=18, out_indices=(1, 2, 3), norm_eval=False),
-        neck=dict(
-            type='mmdet.FPN',
-            in_channels=[128, 256, 512],
-            out_channels=32,
-            start_level=0,
-            add_extra_convs='on_input',
-            relu_before_extra_convs=True,
-            num_outs=5),
-        view_transformer=dict(
-            type='PONViewTransformer', in_channels=32, out_channels=16, num_groups=4, reference_focal_length=200.0),
-        decoder=dict(
-            type='PONTopDownDecoder',
-            in_channels=16,
-            channels=16,
-            num_blocks=(1, 1),
-            norm_cfg=dict(type='GN', num_groups=4)),
-        head=dict(type='DiceBEVHead', in_channels=32))
+    """The PON architecture at toy width (ResNet-18, 32-channel FPN, 16-channel BEV feature) with its preprocessor."""
+    return dict(tiny_segmentor_cfg(), data_preprocessor=semi_cfg()['data_preprocessor'])
 
 
 def make_batch(batch_size: int = 2, labeled: bool = True, seed: int = 0) -> dict:
