@@ -12,7 +12,8 @@ from projects.SemiBEVSeg.semibevseg.engine import load_config
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
 CONFIG_DIR = osp.join(REPO_ROOT, 'configs', 'semibevseg')
 MAIN = osp.join(CONFIG_DIR, 'semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py')
-CONFIGS = sorted(glob.glob(osp.join(CONFIG_DIR, '**', '*.py'), recursive=True))
+# Every config, not the fragments it is composed of (_base_/: the method without its label ratio).
+CONFIGS = sorted(path for path in glob.glob(osp.join(CONFIG_DIR, '**', '*.py'), recursive=True) if '_base_' not in path)
 # Unlabeled images of the PON nuScenes train split per label ratio (698 scenes x int(40 p) keyframes x 6
 # cameras labeled, of 168,048 images).
 NUM_UNLABELED = {'0.025': 163860, '0.05': 159672, '0.1': 151296, '0.2': 134544, '0.4': 101040, '0.5': 84288}

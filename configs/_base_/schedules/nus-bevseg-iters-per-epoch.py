@@ -14,5 +14,27 @@ semi_iters_per_epoch = {
     '0.4': 3158,  # 698 x 16 x 6 = 67,008 labeled, 101,040 unlabeled
     '0.5': 2634,  # 698 x 20 x 6 = 83,760 labeled, 84,288 unlabeled
 }
+# The fully supervised run (the 100 % rows): 25 epochs over all 168,048 labeled images at 32 per iteration.
+sup_iters_per_epoch = 5251
 num_epochs = 25
 lr_step_epoch = 15  # lr x0.5 from here on (the reference code; the paper's text says 1e-4 -> 1e-5)
+
+# Every schedule's iterations and lr steps, derived here once from the counts above ('1.0': the fully
+# supervised run); the fragment of a label ratio, label-ratio-<p>_25e.py, picks its own entry.
+label_ratio_iters_per_epoch = {**semi_iters_per_epoch, '1.0': sup_iters_per_epoch}
+label_ratio_param_scheduler = {
+    ratio: [
+        dict(
+            type='MultiStepLR',
+            by_epoch=False,
+            begin=0,
+            end=num_epochs * iters,
+            milestones=[lr_step_epoch * iters],
+            gamma=0.5)
+    ]
+    for ratio, iters in label_ratio_iters_per_epoch.items()
+}
+label_ratio_train_cfg = {
+    ratio: dict(type='IterBasedTrainLoop', max_iters=num_epochs * iters, val_interval=iters)
+    for ratio, iters in label_ratio_iters_per_epoch.items()
+}

@@ -1,0 +1,12 @@
+# Label ratio 0.025 (2.5 %) of the PON nuScenes train split: its split files (tools/misc/split_labeled.py: the
+# first 1 keyframe of each of the 698 scenes x 6 cameras = 4,188 labeled, 163,860 unlabeled images) and its
+# schedule, 25 epochs of ceil(163,860 / 32) = 5,121 iterations with the lr step after epoch 15, shared by the
+# semi-supervised and the sup-only configs of this ratio (nus-bevseg-iters-per-epoch.py). A config of the
+# ratio is _base_ = [<ratio-free method fragment>, this file] and points its datasets at the split files.
+_base_ = ['./nus-bevseg-iters-per-epoch.py']
+
+labeled_split_file = 'semibevseg_infos_train_labeled-0.025.json'
+unlabeled_split_file = 'semibevseg_infos_train_unlabeled-0.025.json'
+iters_per_epoch = _base_.label_ratio_iters_per_epoch['0.025']
+param_scheduler = _base_.label_ratio_param_scheduler['0.025']
+train_cfg = _base_.label_ratio_train_cfg['0.025']

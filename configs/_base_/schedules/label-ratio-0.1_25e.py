@@ -1,0 +1,12 @@
+# Label ratio 0.1 (10 %) of the PON nuScenes train split: its split files (tools/misc/split_labeled.py: the
+# first 4 keyframes of each of the 698 scenes x 6 cameras = 16,752 labeled, 151,296 unlabeled images) and its
+# schedule, 25 epochs of ceil(151,296 / 32) = 4,728 iterations with the lr step after epoch 15, shared by the
+# semi-supervised and the sup-only configs of this ratio (nus-bevseg-iters-per-epoch.py). A config of the
+# ratio is _base_ = [<ratio-free method fragment>, this file] and points its datasets at the split files.
+_base_ = ['./nus-bevseg-iters-per-epoch.py']
+
+labeled_split_file = 'semibevseg_infos_train_labeled-0.1.json'
+unlabeled_split_file = 'semibevseg_infos_train_unlabeled-0.1.json'
+iters_per_epoch = _base_.label_ratio_iters_per_epoch['0.1']
+param_scheduler = _base_.label_ratio_param_scheduler['0.1']
+train_cfg = _base_.label_ratio_train_cfg['0.1']
