@@ -21,6 +21,11 @@ def test_unknown_top_level_cfg_option_names_the_key() -> None:
         load_config(RUNTIME, {'trian_dataloader.batch_size': 2})
 
 
+def test_runner_setting_the_config_leaves_at_its_default_is_accepted() -> None:
+    cfg = load_config(RUNTIME, {'compile': True})
+    assert 'compile' not in load_config(RUNTIME) and cfg.compile is True
+
+
 def test_known_cfg_option_is_merged() -> None:
     cfg = load_config(RUNTIME, {'default_hooks.logger.interval': 7})
     assert cfg.default_hooks.logger.interval == 7

@@ -18,7 +18,6 @@ import copy
 import gc
 import glob
 import hashlib
-import inspect
 import json
 import math
 import os.path as osp
@@ -31,7 +30,7 @@ from mmengine.config import Config
 
 from ..datasets.converters import label_ratio_name
 from ..datasets.info_files import load_info_file
-from ..engine.config_loading import load_config
+from ..engine.config_loading import load_config, runner_config_keys
 from ..fileio import write_json_atomic
 from .config_derivation import evenly_spaced_subset, replace_data_roots, shorten_schedule
 from .training_curves import load_scalars, supervised_loss
@@ -273,12 +272,7 @@ def config_fingerprint(cfg: Config) -> str:
     the config files) keeps the finished runs valid, while any change of what is built refuses them. The
     work dir, resume flag, checkpoint to load and launcher are where and how it runs, not what.
     """
-    from mmengine.runner import Runner
-    runner_arguments = set(inspect.signature(Runner.__init__).parameters) - {
-        'self', 'cfg', 'work_dir', 'experiment_name', 'resume', 'load_from', 'launcher'
-    }
-    # Read by the Runner from the config itself rather than passed as arguments.
-    runner_arguments |= {'custom_imports', 'model_wrapper_cfg', 'find_unused_parameters'}
+    runner_arguments = runner_config_keys() - {'work_dir', 'experiment_name', 'resume', 'load_from', 'launcher'}
     content = {key: value for key, value in cfg.to_dict().items() if key in runner_arguments}
     return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
 
