@@ -1,12 +1,8 @@
-# Pi-Model (Laine & Aila, ICLR 2017) extended to BEV, the paper's baseline, at 10 % labels: one network
-# sees each unlabeled image with its own K and its horizontal flip with the flipped K, both with gradients;
-# MSE between the two probability maps (the flipped one mirrored back), weight 5e-3. Data, schedule and
-# the half-labeled / half-unlabeled batches are Mean Teacher's (no conjoint rotation); no EMA teacher, so
-# the one network is evaluated.
-_base_ = ['./mean-teacher_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py', '../_base_/models/pi-model.py']
+# Pi-Model with PON at 10 % labels on nuScenes: the method (./_base_/pi-model_pon_r50-fpn_8xb4-25e.py) on
+# this ratio's split files for this ratio's schedule (../_base_/schedules/label-ratio-0.1_25e.py).
+_base_ = ['./_base_/pi-model_pon_r50-fpn_8xb4-25e.py', '../_base_/schedules/label-ratio-0.1_25e.py']
 
-model = dict(_base_.model.segmentor, _delete_=True, **_base_.pi_model)
-
-custom_hooks = []
-val_cfg = dict(_delete_=True, type='ValLoop')
-default_hooks = dict(checkpoint=dict(save_best='mIoU'))
+labeled_dataset = dict(_base_.labeled_dataset, ann_file=_base_.labeled_split_file)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file=_base_.unlabeled_split_file)
+train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
+default_hooks = dict(checkpoint=dict(interval=_base_.iters_per_epoch))

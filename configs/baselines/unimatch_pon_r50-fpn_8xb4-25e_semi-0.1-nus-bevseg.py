@@ -1,14 +1,8 @@
-# UniMatch (Yang et al., CVPR 2023) extended to BEV, the paper's baseline, at 10 % labels. The teacher is
-# the network itself on the weak view (the unlabeled image as loaded, its own K; detached, as UniMatch):
-# per-class pseudo-labels sigmoid > 0.5, kept where max(p, 1 - p) >= 0.95. They train two strong views
-# (photometric only, so K and the BEV target stay: colour jitter, grayscale, blur, Cutout-like erasing;
-# UniMatch's CutMix has no BEV target) and a feature-perturbation stream (Dropout2d 0.5 on the weak view's
-# BEV feature), weighted 0.25 / 0.25 / 0.5 as UniMatch, times the consistency weight 1e-3 (BCE).
-# Data and schedule are Mean Teacher's (no conjoint rotation); the one network is evaluated.
-_base_ = ['./mean-teacher_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py', '../_base_/models/unimatch.py']
+# UniMatch with PON at 10 % labels on nuScenes: the method (./_base_/unimatch_pon_r50-fpn_8xb4-25e.py) on
+# this ratio's split files for this ratio's schedule (../_base_/schedules/label-ratio-0.1_25e.py).
+_base_ = ['./_base_/unimatch_pon_r50-fpn_8xb4-25e.py', '../_base_/schedules/label-ratio-0.1_25e.py']
 
-model = dict(_base_.model.segmentor, _delete_=True, **_base_.unimatch)
-
-custom_hooks = []
-val_cfg = dict(_delete_=True, type='ValLoop')
-default_hooks = dict(checkpoint=dict(save_best='mIoU'))
+labeled_dataset = dict(_base_.labeled_dataset, ann_file=_base_.labeled_split_file)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file=_base_.unlabeled_split_file)
+train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
+default_hooks = dict(checkpoint=dict(interval=_base_.iters_per_epoch))
