@@ -2,7 +2,7 @@
 # this ratio's split files for this ratio's schedule (../_base_/schedules/label-ratio-0.4_25e.py).
 _base_ = ['./_base_/cps_pon_r50-fpn_8xb4-25e.py', '../_base_/schedules/label-ratio-0.4_25e.py']
 
-labeled_dataset = dict(_base_.labeled_dataset, ann_file=_base_.labeled_split_file)
-unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file=_base_.unlabeled_split_file)
+labeled_dataset = dict(_base_.labeled_dataset, ann_file=_base_.split_files.labeled)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file=_base_.split_files.unlabeled)
 train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
 default_hooks = dict(checkpoint=dict(interval=_base_.iters_per_epoch))

@@ -3,5 +3,5 @@
 # ceil(unlabeled / 32) iterations), at 32 labeled images per iteration like them, not the 100 % run's 25 epochs.
 _base_ = ['./_base_/pon_r50-fpn_8xb4-25e.py', '../_base_/schedules/label-ratio-0.1_25e.py']
 
-train_dataloader = dict(dataset=dict(ann_file=_base_.labeled_split_file))
+train_dataloader = dict(dataset=dict(ann_file=_base_.split_files.labeled))
 default_hooks = dict(checkpoint=dict(interval=_base_.iters_per_epoch))

@@ -5,8 +5,7 @@
 # ratio is _base_ = [<ratio-free method fragment>, this file] and points its datasets at the split files.
 _base_ = ['./nus-bevseg-iters-per-epoch.py']
 
-labeled_split_file = 'semibevseg_infos_train_labeled-0.5.json'
-unlabeled_split_file = 'semibevseg_infos_train_unlabeled-0.5.json'
+split_files = _base_.label_ratio_split_files['0.5']
 iters_per_epoch = _base_.label_ratio_iters_per_epoch['0.5']
 param_scheduler = _base_.label_ratio_param_scheduler['0.5']
 train_cfg = _base_.label_ratio_train_cfg['0.5']

@@ -3,7 +3,7 @@
 # lr step after epoch 15 (nus-bevseg-iters-per-epoch.py).
 _base_ = ['./nus-bevseg-iters-per-epoch.py']
 
-labeled_split_file = 'semibevseg_infos_train.json'
+split_files = dict(labeled='semibevseg_infos_train.json')
 iters_per_epoch = _base_.label_ratio_iters_per_epoch['1.0']
 param_scheduler = _base_.label_ratio_param_scheduler['1.0']
 train_cfg = _base_.label_ratio_train_cfg['1.0']

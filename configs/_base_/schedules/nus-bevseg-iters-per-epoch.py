@@ -20,7 +20,7 @@ num_epochs = 25
 lr_step_epoch = 15  # lr x0.5 from here on (the reference code; the paper's text says 1e-4 -> 1e-5)
 
 # Every schedule's iterations and lr steps, derived here once from the counts above ('1.0': the fully
-# supervised run); the fragment of a label ratio, label-ratio-<p>_25e.py, picks its own entry.
+# supervised run); the fragment of a label ratio, label-ratio-<p>_25e.py, picks its own entries.
 label_ratio_iters_per_epoch = {**semi_iters_per_epoch, '1.0': sup_iters_per_epoch}
 label_ratio_param_scheduler = {
     ratio: [
@@ -33,6 +33,14 @@ label_ratio_param_scheduler = {
             gamma=0.5)
     ]
     for ratio, iters in label_ratio_iters_per_epoch.items()
+}
+# The split files of each ratio, as tools/misc/split_labeled.py names them.
+label_ratio_split_files = {
+    ratio:
+    dict(
+        labeled=f'semibevseg_infos_train_labeled-{ratio}.json',
+        unlabeled=f'semibevseg_infos_train_unlabeled-{ratio}.json')
+    for ratio in semi_iters_per_epoch
 }
 label_ratio_train_cfg = {
     ratio: dict(type='IterBasedTrainLoop', max_iters=num_epochs * iters, val_interval=iters)
