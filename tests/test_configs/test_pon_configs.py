@@ -23,7 +23,7 @@ def test_sup_only_configs_train_on_their_labeled_subset(ratio: str) -> None:
     assert cfg.train_dataloader.dataset.ann_file == f'semibevseg_infos_train_labeled-{ratio}.json'
     assert full.train_dataloader.dataset.ann_file == 'semibevseg_infos_train.json'
     assert cfg.model == full.model and cfg.optim_wrapper == full.optim_wrapper
-    # The semi runs' iterations at this ratio (25 x ceil(unlabeled / 32)), not the 100 % run's 25 x 5,251.
+    # The semi runs' iterations at this ratio (25 x ceil(unlabeled / 32)), not the 100 % run's 25 x 5,252.
     assert cfg.train_cfg == dict(
         full.train_cfg, max_iters=25 * cfg.semi_iters_per_epoch[ratio], val_interval=cfg.semi_iters_per_epoch[ratio])
     assert cfg.train_cfg.max_iters < full.train_cfg.max_iters

@@ -74,4 +74,9 @@ def test_the_shared_iterations_are_25_epochs_over_the_unlabeled_set(path: str) -
 
 def test_the_fully_supervised_run_keeps_25_epochs_over_all_images() -> None:
     cfg = Config.fromfile(osp.join(CONFIG_ROOT, 'pon', 'pon_r50-fpn_8xb4-25e_nus-bevseg.py'))
-    assert cfg.train_cfg.max_iters == 25 * 5251 and cfg.param_scheduler[0].milestones == [15 * 5251]
+    # One epoch is what the DataLoader gives: 8 GPUs x 21,006 images (DefaultSampler) in batches of 4, the last
+    # one short (no drop_last): ceil(168,048 / 32) = 5,252 iterations.
+    iters_per_epoch = -(-NUM_TRAIN // 32)
+    assert iters_per_epoch == 5252 and not cfg.train_dataloader.get('drop_last', False)
+    assert cfg.train_cfg.max_iters == 25 * iters_per_epoch
+    assert cfg.param_scheduler[0].milestones == [15 * iters_per_epoch]
