@@ -8,7 +8,7 @@ semi-supervised config predicts with one branch (its teacher), as in evaluation.
 Examples:
     python tools/analysis_tools/benchmark.py configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py
     python tools/analysis_tools/benchmark.py configs/pon/pon_r50-fpn_8xb4-25e_nus-bevseg.py \
-        --checkpoint work_dirs/pon/iter_131275.pth --device cuda --amp --batch-size 8 --out speed.json
+        --checkpoint work_dirs/pon/iter_131300.pth --device cuda --amp --batch-size 8 --out speed.json
 """
 import argparse
 import json

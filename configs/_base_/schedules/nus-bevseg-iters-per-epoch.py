@@ -17,8 +17,7 @@ semi_iters_per_epoch = {
 # The fully supervised run (the 100 % rows): 25 epochs over all 168,048 labeled images, an epoch being what its
 # DataLoader really gives: DefaultSampler (round_up) hands each of the 8 GPUs 21,006 images, cut into batches of 4
 # without drop_last, so ceil(21,006 / 4) = ceil(168,048 / 32) = 5,252 iterations, the last with 2 images per GPU
-# (ceil, as the table above). Until this was fixed the config said floor(168,048 / 32) = 5,251: one iteration per
-# epoch short, 131,275 instead of 131,300 iterations, with the lr step and the checkpoints off the epoch ends.
+# (ceil, as the table above).
 sup_iters_per_epoch = 5252
 num_epochs = 25
 lr_step_epoch = 15  # lr x0.5 from here on (the reference code; the paper's text says 1e-4 -> 1e-5)
