@@ -5,7 +5,7 @@ build a config's model, feed it images of the config's test input size, and give
 ``CAM_FRONT`` intrinsics scaled to that size (no dataset needed).
 """
 import os.path as osp
-from typing import Any, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -32,8 +32,13 @@ def scaled_cam_front_intrinsics(width: int, height: int) -> np.ndarray:
     return scale_intrinsics(NUSCENES_CAM_FRONT_K, width / NUSCENES_IMAGE_SIZE[0], height / NUSCENES_IMAGE_SIZE[1])
 
 
-def build_config_model(config: str, checkpoint: Optional[str] = None, device: str = 'cpu') -> Tuple[Any, Any]:
+def build_config_model(config: str,
+                       checkpoint: Optional[str] = None,
+                       device: str = 'cpu',
+                       cfg_options: Optional[Dict] = None) -> Tuple[Any, Any]:
     """The loaded config and its model in eval mode on ``device``, with ``checkpoint``'s weights if given.
+
+    ``cfg_options`` are parsed ``--cfg-options`` (``{'a.b': value}``), merged as ``tools/train.py`` does.
 
     Raises:
         FileNotFoundError: ``config`` or ``checkpoint`` does not exist.
@@ -44,7 +49,7 @@ def build_config_model(config: str, checkpoint: Optional[str] = None, device: st
 
     from ..engine import load_config
 
-    cfg = load_config(config)
+    cfg = load_config(config, cfg_options)
     init_default_scope(cfg.get('default_scope', 'mmdet3d'))
     model = MODELS.build(cfg.model)
     if checkpoint:
