@@ -1,11 +1,10 @@
-# alpha_max sensitivity: conjoint rotation with |alpha| <= 15 deg (the method: 35 deg). The sweep
-# 15 / 25 / 35 / 45 / 55 deg; 35 is semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py itself.
-# Otherwise the method at 20 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py);
+# Ablation alpha15 at 20 % labels on nuScenes: the ablation without its label ratio
+# (./_base_/alpha15_pon_r50-fpn_8xb4-25e.py) on this ratio's split files
+# for this ratio's schedule (../../_base_/schedules/label-ratio-0.2_25e.py);
 # the paper plots this sweep (no numbers printed).
-_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py']
+_base_ = ['./_base_/alpha15_pon_r50-fpn_8xb4-25e.py', '../../_base_/schedules/label-ratio-0.2_25e.py']
 
-conjoint_rotation = dict(_base_.conjoint_rotation, alpha_max=15.0)
-train_pipeline = [_base_.load_image, _base_.load_label, conjoint_rotation, _base_.resize, _base_.pack_inputs]
-labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
-unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
+labeled_dataset = dict(_base_.labeled_dataset, ann_file=_base_.split_files.labeled)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file=_base_.split_files.unlabeled)
 train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
+default_hooks = dict(checkpoint=dict(interval=_base_.iters_per_epoch))

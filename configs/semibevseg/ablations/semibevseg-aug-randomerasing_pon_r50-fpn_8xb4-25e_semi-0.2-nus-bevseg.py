@@ -1,13 +1,10 @@
-# Augmentation comparison: mmdet RandomErasing (1-5 patches up to 20 % of the image, p 0.5)
-# in place of conjoint rotation, on labeled and unlabeled images.
-# Otherwise the method at 20 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py);
+# Ablation aug-randomerasing at 20 % labels on nuScenes: the ablation without its label ratio
+# (./_base_/aug-randomerasing_pon_r50-fpn_8xb4-25e.py) on this ratio's split files
+# for this ratio's schedule (../../_base_/schedules/label-ratio-0.2_25e.py);
 # the paper runs this ablation at 20 %.
-_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py']
+_base_ = ['./_base_/aug-randomerasing_pon_r50-fpn_8xb4-25e.py', '../../_base_/schedules/label-ratio-0.2_25e.py']
 
-random_erasing = dict(
-    type='RandomApply', prob=0.5, transforms=[dict(type='mmdet.RandomErasing', n_patches=(1, 5), ratio=(0, 0.2))])
-# In place of ConjointRotation.
-train_pipeline = [_base_.load_image, _base_.load_label, random_erasing, _base_.resize, _base_.pack_inputs]
-labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
-unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
+labeled_dataset = dict(_base_.labeled_dataset, ann_file=_base_.split_files.labeled)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file=_base_.split_files.unlabeled)
 train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
+default_hooks = dict(checkpoint=dict(interval=_base_.iters_per_epoch))

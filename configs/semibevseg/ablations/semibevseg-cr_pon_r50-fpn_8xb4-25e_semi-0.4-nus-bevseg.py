@@ -1,7 +1,10 @@
-# Component ablation: conjoint rotation only; no consistency loss, so the unlabeled half of each
-# batch is loaded but unused and the teacher is an EMA of a supervised student.
-# Otherwise the method at 40 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.4-nus-bevseg.py);
+# Ablation cr at 40 % labels on nuScenes: the ablation without its label ratio
+# (./_base_/cr_pon_r50-fpn_8xb4-25e.py) on this ratio's split files
+# for this ratio's schedule (../../_base_/schedules/label-ratio-0.4_25e.py);
 # the paper reports this row at 5 / 10 / 20 / 40 %.
-_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.4-nus-bevseg.py']
+_base_ = ['./_base_/cr_pon_r50-fpn_8xb4-25e.py', '../../_base_/schedules/label-ratio-0.4_25e.py']
 
-model = dict(seg_consistency_loss=None, feature_consistency_loss=None)
+labeled_dataset = dict(_base_.labeled_dataset, ann_file=_base_.split_files.labeled)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file=_base_.split_files.unlabeled)
+train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
+default_hooks = dict(checkpoint=dict(interval=_base_.iters_per_epoch))

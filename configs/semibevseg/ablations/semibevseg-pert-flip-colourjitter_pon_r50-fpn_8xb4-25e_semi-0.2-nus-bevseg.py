@@ -1,6 +1,10 @@
-# Perturbation comparison (with L_fc): the student sees the flipped, colour-jittered copy.
-# Otherwise the method at 20 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py);
+# Ablation pert-flip-colourjitter at 20 % labels on nuScenes: the ablation without its label ratio
+# (./_base_/pert-flip-colourjitter_pon_r50-fpn_8xb4-25e.py) on this ratio's split files
+# for this ratio's schedule (../../_base_/schedules/label-ratio-0.2_25e.py);
 # the paper runs this ablation at 20 %.
-_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.2-nus-bevseg.py']
+_base_ = ['./_base_/pert-flip-colourjitter_pon_r50-fpn_8xb4-25e.py', '../../_base_/schedules/label-ratio-0.2_25e.py']
 
-model = dict(perturbations=[dict(type='HorizontalFlipPerturbation'), dict(type='ColourJitterPerturbation')])
+labeled_dataset = dict(_base_.labeled_dataset, ann_file=_base_.split_files.labeled)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file=_base_.split_files.unlabeled)
+train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
+default_hooks = dict(checkpoint=dict(interval=_base_.iters_per_epoch))

@@ -1,11 +1,10 @@
-# Component ablation: segmentation consistency only (no L_fc, no conjoint rotation).
-# Otherwise the method at 10 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py).
-_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py']
+# Ablation sc at 10 % labels on nuScenes: the ablation without its label ratio
+# (./_base_/sc_pon_r50-fpn_8xb4-25e.py) on this ratio's split files
+# for this ratio's schedule (../../_base_/schedules/label-ratio-0.1_25e.py);
+# the paper reports this row at 5 / 10 / 20 / 40 %.
+_base_ = ['./_base_/sc_pon_r50-fpn_8xb4-25e.py', '../../_base_/schedules/label-ratio-0.1_25e.py']
 
-model = dict(feature_consistency_loss=None)
-# ConjointRotation with prob 0 returns every sample untouched (no warp).
-conjoint_rotation = dict(_base_.conjoint_rotation, prob=0.0)
-train_pipeline = [_base_.load_image, _base_.load_label, conjoint_rotation, _base_.resize, _base_.pack_inputs]
-labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
-unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
+labeled_dataset = dict(_base_.labeled_dataset, ann_file=_base_.split_files.labeled)
+unlabeled_dataset = dict(_base_.unlabeled_dataset, ann_file=_base_.split_files.unlabeled)
 train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
+default_hooks = dict(checkpoint=dict(interval=_base_.iters_per_epoch))

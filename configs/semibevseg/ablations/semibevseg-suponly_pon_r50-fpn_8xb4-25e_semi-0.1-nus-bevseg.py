@@ -1,12 +1,7 @@
 # Sup-only inside the semi framework: no consistency, no conjoint rotation; the same labeled
-# batches as the method, the teacher an EMA of the supervised student.
-# Otherwise the method at 10 % labels (../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py).
-_base_ = ['../semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py', '../../_base_/models/semi-sup-only.py']
+# batches as the method, the teacher an EMA of the supervised student: the sc-fc ablation at 10 % labels
+# (./semibevseg-sc-fc_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py, the method with ConjointRotation off)
+# without its consistency terms.
+_base_ = ['./semibevseg-sc-fc_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py', '../../_base_/models/semi-sup-only.py']
 
 model = _base_.sup_only
-# ConjointRotation with prob 0 returns every sample untouched (no warp).
-conjoint_rotation = dict(_base_.conjoint_rotation, prob=0.0)
-train_pipeline = [_base_.load_image, _base_.load_label, conjoint_rotation, _base_.resize, _base_.pack_inputs]
-labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)
-unlabeled_dataset = dict(_base_.unlabeled_dataset, pipeline=train_pipeline)
-train_dataloader = dict(dataset=dict(datasets=[labeled_dataset, unlabeled_dataset]))
