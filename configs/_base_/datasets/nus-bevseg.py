@@ -17,21 +17,18 @@ labeled_ann_file = 'semibevseg_infos_train_labeled-0.1.json'
 unlabeled_ann_file = 'semibevseg_infos_train_unlabeled-0.1.json'
 val_ann_file = 'semibevseg_infos_val.json'
 
-# LoadBEVLabel passes unlabeled samples through, so one pipeline serves labeled and unlabeled data.
+# LoadBEVLabel passes unlabeled samples through, so one pipeline serves labeled and unlabeled data; without
+# augmentation it is the test pipeline.
 # backend_args go to the file-reading transforms; NuScenesBEVSegDataset (an mmengine BaseDataset) takes none.
-train_pipeline = [
-    dict(type='LoadBEVImage', backend_args=backend_args),
-    dict(type='LoadBEVLabel', bev_grid=bev_grid, backend_args=backend_args),
-    dict(type='Resize3D', scale=input_size, keep_ratio=False),
-    dict(type='PackBEVSegInputs'),
-]
 test_pipeline = [
     dict(type='LoadBEVImage', backend_args=backend_args),
     dict(type='LoadBEVLabel', bev_grid=bev_grid, backend_args=backend_args),
     dict(type='Resize3D', scale=input_size, keep_ratio=False),
     dict(type='PackBEVSegInputs'),
 ]
+train_pipeline = test_pipeline
 
+# The three subsets differ in their info file, whether they carry labels, and (validation) test mode.
 labeled_dataset = dict(
     type=dataset_type,
     data_root=data_root,
@@ -39,21 +36,8 @@ labeled_dataset = dict(
     with_label=True,
     bev_grid=bev_grid,
     pipeline=train_pipeline)
-unlabeled_dataset = dict(
-    type=dataset_type,
-    data_root=data_root,
-    ann_file=unlabeled_ann_file,
-    with_label=False,
-    bev_grid=bev_grid,
-    pipeline=train_pipeline)
-val_dataset = dict(
-    type=dataset_type,
-    data_root=data_root,
-    ann_file=val_ann_file,
-    with_label=True,
-    bev_grid=bev_grid,
-    test_mode=True,
-    pipeline=test_pipeline)
+unlabeled_dataset = dict(labeled_dataset, ann_file=unlabeled_ann_file, with_label=False)
+val_dataset = dict(labeled_dataset, ann_file=val_ann_file, test_mode=True, pipeline=test_pipeline)
 
 # Supervised training on the labeled subset; semi-supervised configs replace the dataset and sampler.
 train_dataloader = dict(

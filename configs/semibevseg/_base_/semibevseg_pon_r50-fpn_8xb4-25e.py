@@ -46,20 +46,13 @@ labeled_dataset = dict(
     with_label=True,
     bev_grid=bev_grid,
     pipeline=train_pipeline)
-unlabeled_dataset = dict(
-    type='NuScenesBEVSegDataset',
-    data_root=_base_.data_root,
-    with_label=False,
-    bev_grid=bev_grid,
-    pipeline=train_pipeline)
+unlabeled_dataset = dict(labeled_dataset, with_label=False)
+# The dataset base's loader with the semi batch, sampler and dataset (its workers kept).
 train_dataloader = dict(
-    _delete_=True,
     batch_size=batch_size,
-    num_workers=_base_.num_workers,
-    persistent_workers=True,
-    sampler=dict(type='mmdet.MultiSourceSampler', batch_size=batch_size, source_ratio=[1, 1]),
+    sampler=dict(_delete_=True, type='mmdet.MultiSourceSampler', batch_size=batch_size, source_ratio=[1, 1]),
     # The info files' metainfo differ in their subset name only; the datasets are the label ratio's.
-    dataset=dict(type='LabeledUnlabeledDataset', ignore_keys=['subset']))
+    dataset=dict(_delete_=True, type='LabeledUnlabeledDataset', ignore_keys=['subset']))
 
 segmentor = _base_.model
 model = dict(
