@@ -84,3 +84,7 @@ protocol_param_scheduler = [
         gamma=0.5)
 ]
 protocol_train_cfg = dict(max_iters=protocol_max_iters, val_interval=protocol_val_interval)
+# A checkpoint at every validation (the resume point of a stopped protocol run), the last one and the best on the
+# validation scenes; each base names the metric it selects on (save_best).
+protocol_checkpoint = dict(
+    by_epoch=False, interval=protocol_val_interval, max_keep_ckpts=1, save_last=True, rule='greater')

@@ -36,11 +36,4 @@ model = dict(segmentor=dict(view_transformer=dict(reference_focal_length=_base_.
 
 param_scheduler = _base_.protocol_param_scheduler
 train_cfg = _base_.protocol_train_cfg
-default_hooks = dict(
-    checkpoint=dict(
-        by_epoch=False,
-        interval=_base_.protocol_val_interval,
-        max_keep_ckpts=1,
-        save_last=True,
-        save_best='teacher/mIoU',
-        rule='greater'))
+default_hooks = dict(checkpoint=dict(_base_.protocol_checkpoint, save_best='teacher/mIoU'))

@@ -21,13 +21,4 @@ test_dataloader = _base_.protocol_test_dataloader
 
 param_scheduler = _base_.protocol_param_scheduler
 train_cfg = dict(_base_.protocol_train_cfg, type='IterBasedTrainLoop')
-# A checkpoint at every validation (the resume point of a stopped protocol), the last one and the best on
-# the validation scenes.
-default_hooks = dict(
-    checkpoint=dict(
-        by_epoch=False,
-        interval=_base_.protocol_val_interval,
-        max_keep_ckpts=1,
-        save_last=True,
-        save_best='mIoU',
-        rule='greater'))
+default_hooks = dict(checkpoint=dict(_base_.protocol_checkpoint, save_best='mIoU'))
