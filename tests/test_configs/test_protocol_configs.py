@@ -84,11 +84,15 @@ def test_conjoint_rotation_where_the_method_has_it_and_the_same_one() -> None:
         assert pipeline[position + 1].type == 'Resize3D', name
 
 
-def test_the_normalised_method_is_semibevseg_with_consistency_relative_to_the_supervised_loss() -> None:
+def test_the_normalised_method_is_semibevseg_with_gradient_matched_consistency_weights() -> None:
     for ratio in (0.05, 0.1):
         normalised, paper = _config('semibevseg-normalised', ratio), _config('semibevseg', ratio)
-        weights = normalised.model.semi_train_cfg.pop('consistency_relative_to_supervised')
-        assert weights == dict(loss_seg_consistency=1.0, loss_feature_consistency=0.1)
+        assert (paper.model.seg_consistency_loss.loss_weight,
+                paper.model.feature_consistency_loss.loss_weight) == (2e-3, 2e-4)
+        assert normalised.model.pop('seg_consistency_loss') == dict(
+            paper.model.pop('seg_consistency_loss'), loss_weight=4.4)
+        assert normalised.model.pop('feature_consistency_loss') == dict(
+            paper.model.pop('feature_consistency_loss'), loss_weight=0.01)
         assert normalised.model == paper.model
         assert normalised.train_dataloader == paper.train_dataloader
 

@@ -208,34 +208,6 @@ def test_consistency_weights_are_lambda1_and_lambda2() -> None:
                                2e-4 * ((student_feature - teacher_feature)**2).mean())
 
 
-def test_consistency_relative_to_supervised_rescales_each_term_but_keeps_its_gradient_direction() -> None:
-    weights = dict(loss_seg_consistency=1.0, loss_feature_consistency=0.1)
-    paper = build()
-    relative = build(semi_train_cfg=dict(consistency_relative_to_supervised=weights))
-    paper.train()
-    relative.train()
-    batch = make_batch()
-    paper_losses = paper(**paper.data_preprocessor(copy.deepcopy(batch), training=True), mode='loss')
-    losses = relative(**relative.data_preprocessor(copy.deepcopy(batch), training=True), mode='loss')
-    supervised = sum(value for name, value in losses.items() if name.startswith('sup_'))
-    for name, weight in weights.items():
-        torch.testing.assert_close(losses[name], weight * supervised.detach())
-        # Same network, same batch: the rescaled term is the paper's term times a constant.
-        paper_grad = torch.autograd.grad(
-            paper_losses[name], paper.student.neck.fpn_convs[0].conv.weight, retain_graph=True)[0]
-        grad = torch.autograd.grad(losses[name], relative.student.neck.fpn_convs[0].conv.weight, retain_graph=True)[0]
-        cosine = torch.nn.functional.cosine_similarity(paper_grad.flatten(), grad.flatten(), dim=0)
-        assert cosine > 0.999
-        assert grad.norm() > 10 * paper_grad.norm()  # the paper's 1e-3-scale term now acts
-
-
-def test_consistency_relative_to_supervised_refuses_an_unknown_term() -> None:
-    model = build(semi_train_cfg=dict(consistency_relative_to_supervised=dict(loss_consistency=1.0)))
-    model.train()
-    with pytest.raises(KeyError, match="names \\['loss_consistency'\\]"):
-        model(**model.data_preprocessor(make_batch(), training=True), mode='loss')
-
-
 def make_flip_equivariant(segmentor: nn.Module) -> None:
     """Make a BEVSegmentor exactly flip-equivariant (strided ResNet convs never are).
 

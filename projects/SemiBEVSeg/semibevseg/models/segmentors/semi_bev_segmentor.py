@@ -45,11 +45,7 @@ class SemiBEVSegmentor(TwoNetworkSegmentor):
         bev_augmentation: Optional ``BEVSpaceAugmentation`` of the student's BEV feature together with its
             targets (labels, or the teacher's outputs), for the augmentation comparison.
         semi_train_cfg: ``sup_weight`` (1.0) scales the supervised losses; ``freeze_teacher`` (True) keeps
-            the teacher without gradients and in eval mode; ``consistency_relative_to_supervised`` (``None``,
-            off: the paper's weights) maps consistency terms to weights relative to the supervised loss, e.g.
-            ``dict(loss_seg_consistency=1.0, loss_feature_consistency=0.1)``: each such term is rescaled
-            (by a constant, per step) to ``weight x`` the summed supervised loss, so that its gradient acts
-            at the supervised scale instead of the paper's 1e-4..1e-3 of it. Beyond the paper.
+            the teacher without gradients and in eval mode.
         semi_test_cfg: ``predict_on``: ``'teacher'`` (default) or ``'student'``.
         data_preprocessor: ``mmdet3d.Det3DDataPreprocessor`` config (the segmentor's own is unused).
         init_cfg: mmengine initialisation config.
@@ -175,32 +171,10 @@ class SemiBEVSegmentor(TwoNetworkSegmentor):
                     self.semi_train_cfg['sup_weight'],
                     warp_labels=warp_labels))
         if unlabeled:
-            consistency = self._consistency_losses(bev_feature[num_labeled:], logits[num_labeled:], targets,
-                                                   None if matrices is None else matrices[num_labeled:])
-            losses.update(self._relative_to_supervised(consistency, losses))
+            losses.update(
+                self._consistency_losses(bev_feature[num_labeled:], logits[num_labeled:], targets,
+                                         None if matrices is None else matrices[num_labeled:]))
         return losses
-
-    def _relative_to_supervised(self, consistency: Dict[str, torch.Tensor],
-                                supervised: Dict[str, torch.Tensor]) -> Dict[str, torch.Tensor]:
-        """Rescale the terms named in ``consistency_relative_to_supervised`` to weight x the supervised loss.
-
-        The scale ``weight * L_sup / L_term`` is a constant of the step (no gradient flows through it), so
-        each term keeps its own gradient direction. Without supervised terms in the batch the reference is 1.
-        """
-        weights = self.semi_train_cfg.get('consistency_relative_to_supervised')
-        if not weights:
-            return consistency
-        unknown = sorted(set(weights) - set(consistency))
-        if unknown:
-            raise KeyError(f'semi_train_cfg.consistency_relative_to_supervised names {unknown}, which this model '
-                           f'does not compute; its consistency terms are {sorted(consistency)}')
-        sup_terms = [value for name, value in supervised.items() if name.startswith('sup_')]
-        reference = torch.stack(sup_terms).sum().detach() if sup_terms else 1.0
-        scaled = dict(consistency)
-        for name, weight in weights.items():
-            value = consistency[name]
-            scaled[name] = value * (weight * reference / value.detach().clamp(min=1e-12))
-        return scaled
 
     def _consistency_losses(self, student_feature: torch.Tensor, student_logits: torch.Tensor,
                             targets: Dict[str,
