@@ -3,6 +3,10 @@
 # head trained with soft Dice. ImageNet weights: torchvision's ResNet-50, downloaded once into torch's hub
 # cache ($TORCH_HOME/hub/checkpoints/resnet50-0676ba61.pth, hash-checked); offline, place the file there or
 # set model.backbone.bn_checkpoint to a local path or URL.
+# PON's ResNet-50 layout: four stages, C3-C5 out (strides 8, 16, 32), the stride in the 3x3 convolutions
+# (style 'pytorch'). The backbone below and the frozen-BatchNorm mmdet ResNet of
+# configs/pon/pon_r50-frozenbn-fpn_8xb4-25e_nus-bevseg.py share it.
+resnet50_layout = dict(depth=50, num_stages=4, out_indices=(1, 2, 3), style='pytorch')
 model = dict(
     type='BEVSegmentor',
     data_preprocessor=dict(
@@ -12,11 +16,8 @@ model = dict(
         bgr_to_rgb=True,
         pad_size_divisor=1),
     backbone=dict(
+        resnet50_layout,
         type='GroupNormResNet',
-        depth=50,
-        num_stages=4,
-        out_indices=(1, 2, 3),
-        style='pytorch',
         stem_norm_cfg=dict(type='BN', requires_grad=True),
         norm_cfg=dict(type='ChannelsLastGN', num_groups=16, requires_grad=True),
         norm_eval=False,
