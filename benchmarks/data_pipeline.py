@@ -18,7 +18,6 @@ Examples:
 """
 import argparse
 import copy
-import json
 import platform
 import time
 from typing import List, Tuple
@@ -27,7 +26,7 @@ import cv2
 import numpy as np
 import torch
 
-from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
+from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
 
 DEFAULT_CONFIG = 'configs/semibevseg/semibevseg_pon_r50-fpn_8xb4-25e_semi-0.1-nus-bevseg.py'
 MODES = ('off', 'config', 'on', 'after-resize-every')
@@ -123,10 +122,7 @@ def main() -> None:
             report[f'{name}on_over_off'] = figures['on'] / figures['off']
         if 'on' in figures and 'after-resize-every' in figures:
             report[f'{name}after_resize_every_over_on'] = figures['after-resize-every'] / figures['on']
-    text = json.dumps(report, indent=2)
-    print(text)
-    if args.out:
-        write_text_atomic(args.out, text + '\n')
+    print_json_report(report, args.out)
 
 
 if __name__ == '__main__':

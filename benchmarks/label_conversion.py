@@ -34,7 +34,7 @@ from typing import List
 
 import numpy as np
 
-from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
+from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
 
 # Runs PON's label loop on a dataroot and prints {"cameras": N, "labels_s": T, "setup_s": S} (argv: repo,
 # dataroot, version, output folder; PYTHONPATH holds the repo). Timing covers process_scene over every scene, as
@@ -226,10 +226,7 @@ def main(argv: List[str] = None) -> None:
     finally:
         for directory in dirs + ([data_root] if args.densify else []):
             shutil.rmtree(directory, ignore_errors=True)
-    text = json.dumps(report, indent=2)
-    print(text)
-    if args.out:
-        write_text_atomic(args.out, text + '\n')
+    print_json_report(report, args.out)
 
 
 if __name__ == '__main__':

@@ -13,7 +13,6 @@ Examples:
     python benchmarks/synthetic_world.py --scenes 2 --samples-per-scene 3 --workers 1
 """
 import argparse
-import json
 import os
 import platform
 import resource
@@ -23,7 +22,7 @@ import time
 
 from projects.SemiBEVSeg.semibevseg.datasets.synthetic import (DEFAULT_SAMPLES_PER_SCENE, DEFAULT_SCENES,
                                                                generate_synthetic_world)
-from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
+from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
 
 
 def _cpu_seconds() -> float:
@@ -72,10 +71,7 @@ def main() -> None:
             load_average=[round(v, 2) for v in os.getloadavg()],
             python=platform.python_version(),
             platform=platform.platform()))
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.out:
-        write_text_atomic(args.out, text + '\n')
+    print_json_report(result, args.out)
 
 
 if __name__ == '__main__':

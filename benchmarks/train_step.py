@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from projects.SemiBEVSeg.semibevseg.analysis import NUSCENES_CAM_FRONT_K, NUSCENES_IMAGE_SIZE
-from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
+from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
 
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..'))
 DEFAULT_CONFIG = 'configs/pon/pon_r50-fpn_8xb4-25e_nus-bevseg.py'
@@ -301,10 +301,7 @@ def main() -> None:
         device=(torch.cuda.get_device_name(0)
                 if torch.cuda.is_available() and args.device != 'cpu' else platform.processor() or platform.machine()),
         results=results)
-    text = json.dumps(report, indent=2)
-    print(text)
-    if args.out:
-        write_text_atomic(args.out, text + '\n')
+    print_json_report(report, args.out)
 
 
 if __name__ == '__main__':

@@ -80,3 +80,14 @@ def test_a_killed_writer_leaves_the_previous_file_and_a_recognisable_temporary(t
     assert len(leftovers) == 1 and leftovers[0].startswith('info.json.') and TEMPORARY_NAME.search(leftovers[0])
     assert (tmp_path / leftovers[0]).read_bytes() == b'new content'
     assert not TEMPORARY_NAME.search('info.json') and not TEMPORARY_NAME.search('notes.tmp')
+
+
+def test_print_json_report_prints_and_writes_the_same_document(tmp_path, capsys) -> None:
+    from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
+    document = dict(config='c.py', figures=dict(mean=1.5, runs=[1, 2]))
+    print_json_report(document, str(tmp_path / 'out.json'))
+    printed = capsys.readouterr().out
+    assert json.loads(printed) == document
+    assert (tmp_path / 'out.json').read_text() == printed
+    print_json_report(document)
+    assert json.loads(capsys.readouterr().out) == document

@@ -11,7 +11,6 @@ Examples:
         --checkpoint work_dirs/pon/iter_131300.pth --device cuda --amp --batch-size 8 --out speed.json
 """
 import argparse
-import json
 import platform
 import sys
 import time
@@ -111,11 +110,8 @@ def main(argv: Optional[List[str]] = None) -> None:
         result = benchmark(args)
     except (FileNotFoundError, ValueError, KeyError) as error:
         sys.exit(f'benchmark.py: error: {error.args[0] if error.args else error}')
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.out:
-        from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
-        write_text_atomic(args.out, text + '\n')
+    from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
+    print_json_report(result, args.out)
 
 
 if __name__ == '__main__':

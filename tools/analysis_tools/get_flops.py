@@ -12,7 +12,6 @@ Examples:
         --shape 600 800 --table
 """
 import argparse
-import json
 import sys
 from typing import Dict, List, Optional, Tuple
 
@@ -99,14 +98,11 @@ def main(argv: Optional[List[str]] = None) -> None:
         result = complexity(args.config, tuple(args.shape) if args.shape else None, args.table)
     except (FileNotFoundError, ValueError, KeyError) as error:
         sys.exit(f'get_flops.py: error: {error.args[0] if error.args else error}')
+    from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
     table = result.pop('table', None)
-    text = json.dumps(result, indent=2)
-    print(text)
+    print_json_report(result, args.out)
     if table:
         print(table)
-    if args.out:
-        from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
-        write_text_atomic(args.out, text + '\n')
 
 
 if __name__ == '__main__':

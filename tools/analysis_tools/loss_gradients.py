@@ -12,7 +12,6 @@ Example (the protocol's Semi-BEVseg run at 10 %, seed 0, at iteration 800):
         --checkpoint results/protocol/semibevseg_0.1_seed0/iter_800.pth --batches 8
 """
 import argparse
-import json
 import sys
 from typing import List, Optional
 
@@ -67,11 +66,8 @@ def main(argv: Optional[List[str]] = None) -> None:
         result = measure(args)
     except (FileNotFoundError, ValueError, KeyError) as error:
         sys.exit(f'loss_gradients.py: error: {error.args[0] if error.args else error}')
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.out:
-        from projects.SemiBEVSeg.semibevseg.fileio import write_text_atomic
-        write_text_atomic(args.out, text + '\n')
+    from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
+    print_json_report(result, args.out)
 
 
 if __name__ == '__main__':

@@ -151,6 +151,14 @@ def write_json_atomic(path: str, content: Any, indent: Optional[int] = None, dur
     write_text_atomic(path, json.dumps(content, indent=indent, sort_keys=False) + '\n', durable=durable)
 
 
+def print_json_report(document: Any, out: Optional[str] = None) -> None:
+    """Print ``document`` as indented JSON (a measuring tool's one output) and, with ``out``, write it there too
+    (:func:`write_json_atomic`, the same text)."""
+    print(json.dumps(document, indent=2))
+    if out:
+        write_json_atomic(out, document, indent=2)
+
+
 def write_image_atomic(path: str, image: np.ndarray, rgb: bool = False, params: Sequence[int] = ()) -> None:
     """Encode ``image`` with OpenCV in the format of ``path``'s extension (PNG without one) and write it.
 
