@@ -4,11 +4,14 @@
 # |alpha| <= 35 deg) on labeled and unlabeled images. Every batch is half labeled, half unlabeled ("8xb4": 8 GPUs x
 # (4 labeled + 4 unlabeled) images); the teacher is evaluated (the student too).
 # Warm start from a supervised checkpoint: --cfg-options load_from=work_dirs/<sup-only run>/iter_N.pth.
-# alpha_max: the sweep at 20 % is ablations/semibevseg-alpha{15,25,45,55}_..._semi-0.2; another value is a
-# child config like those (conjoint_rotation = dict(_base_.conjoint_rotation, alpha_max=...), recomposed).
 # The label ratio (split files, iterations) is the other half of a config: a config of ratio p is
 #     _base_ = ['./_base_/semibevseg_pon_r50-fpn_8xb4-25e.py', '../_base_/schedules/label-ratio-<p>_25e.py']
 # that points labeled_dataset / unlabeled_dataset at the ratio's split files and checkpoints every epoch.
+# Ablations are written the same way: each ablation's delta on this file once, without a ratio, in
+# ablations/_base_/<tag>_pon_r50-fpn_8xb4-25e.py, and ablations/semibevseg-<tag>_..._semi-<p> = [that, ratio p].
+# alpha_max: the sweep at 20 % is ablations/semibevseg-alpha{15,25,45,55}_..._semi-0.2; another value is a
+# fragment like ablations/_base_/alpha15_pon_r50-fpn_8xb4-25e.py (conjoint_rotation = dict(
+# _base_.conjoint_rotation, alpha_max=...), the pipeline and datasets recomposed) at the ratio wanted.
 _base_ = [
     '../../_base_/models/pon_r50-fpn.py', '../../_base_/datasets/nus-bevseg.py',
     '../../_base_/schedules/semi-adam-lr1e-4.py', '../../_base_/default_runtime.py'
@@ -19,9 +22,10 @@ input_size = _base_.input_size
 bev_grid = _base_.bev_grid
 
 # One pipeline for both subsets (LoadBEVLabel passes unlabeled samples through). The steps are named so that
-# a child changes one by name and recomposes train_pipeline in this order, e.g.
+# a child changes one by name and recomposes train_pipeline in this order (and the datasets with it), e.g.
 #     conjoint_rotation = dict(_base_.conjoint_rotation, prob=0.0)
 #     train_pipeline = [_base_.load_image, _base_.load_label, conjoint_rotation, _base_.resize, _base_.pack_inputs]
+#     labeled_dataset = dict(_base_.labeled_dataset, pipeline=train_pipeline)  # and unlabeled_dataset
 # Conjoint rotation runs before the resize, on the 1600 x 900 image with its own K, as in the paper and its
 # reference implementation; Resize3D then scales image and K, so the geometry is that of rotating after the
 # resize up to interpolation, with the bilinear warp done at full resolution. The cost, measured with
