@@ -84,7 +84,8 @@ PROTOCOL_METHODS: Dict[str, ProtocolMethod] = {
                        'Semi-BEVseg: L_sc + L_fc under the flip + conjoint rotation', 'teacher', 'teacher/mIoU'),
         ProtocolMethod(
             'semibevseg-normalised', 'semibevseg-normalised_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
-            'Semi-BEVseg, consistency weights matched to the supervised gradient (beyond the paper)', 'teacher', 'teacher/mIoU'),
+            'Semi-BEVseg, consistency weights matched to the supervised gradient (beyond the paper)', 'teacher',
+            'teacher/mIoU'),
         ProtocolMethod(
             'sup-only-float32',
             'sup-only-float32_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
