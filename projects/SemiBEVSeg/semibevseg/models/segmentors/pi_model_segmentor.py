@@ -1,5 +1,5 @@
 """Pi-Model for BEV segmentation: one network, flip consistency with gradients through both views."""
-from typing import Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence
 
 import torch
 from mmdet3d.registry import MODELS
@@ -25,36 +25,19 @@ class PiModelSegmentor(BEVSegmentor):
     it predicts, evaluates (``ValLoop``) and loads supervised checkpoints as one.
 
     Args:
-        backbone, neck, view_transformer, decoder, head, data_preprocessor, test_cfg, channels_last, init_cfg:
-            As :class:`BEVSegmentor`.
         consistency_loss: Loss on probabilities (``mmdet.MSELoss``, the paper's weight 5e-3).
         perturbations: Perturbations that make the second view, applied in order.
         semi_train_cfg: ``sup_weight`` (1.0) scales the supervised losses.
+        segmentor_args: ``backbone``, ``neck``, ``view_transformer``, ``decoder``, ``head``,
+            ``data_preprocessor``, ``test_cfg``, ``channels_last``, ``init_cfg``: as :class:`BEVSegmentor`.
     """
 
     def __init__(self,
-                 backbone: dict,
-                 neck: dict,
-                 view_transformer: dict,
-                 decoder: dict,
-                 head: dict,
                  consistency_loss: dict = dict(type='mmdet.MSELoss', loss_weight=5e-3),
                  perturbations: Sequence[dict] = (dict(type='HorizontalFlipPerturbation'), ),
                  semi_train_cfg: Optional[dict] = None,
-                 data_preprocessor: Optional[dict] = None,
-                 test_cfg: Optional[dict] = None,
-                 channels_last: bool = False,
-                 init_cfg: Optional[dict] = None) -> None:
-        super().__init__(
-            backbone,
-            neck,
-            view_transformer,
-            decoder,
-            head,
-            data_preprocessor=data_preprocessor,
-            test_cfg=test_cfg,
-            channels_last=channels_last,
-            init_cfg=init_cfg)
+                 **segmentor_args: Any) -> None:
+        super().__init__(**segmentor_args)
         self.semi_train_cfg = {**dict(sup_weight=1.0), **(semi_train_cfg or {})}
         self.consistency_loss = MODELS.build(consistency_loss)
         self.perturbations = build_perturbations(perturbations, 'PiModelSegmentor')

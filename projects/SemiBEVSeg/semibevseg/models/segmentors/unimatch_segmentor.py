@@ -1,5 +1,5 @@
 """UniMatch for BEV segmentation: weak-to-strong pseudo-labels, two strong image views, a feature stream."""
-from typing import Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence
 
 import torch
 from mmdet3d.registry import MODELS
@@ -46,22 +46,17 @@ class UniMatchSegmentor(BEVSegmentor):
     features. Evaluates (``ValLoop``) and loads checkpoints as a ``BEVSegmentor``.
 
     Args:
-        backbone, neck, view_transformer, decoder, head, data_preprocessor, test_cfg, channels_last, init_cfg:
-            As :class:`BEVSegmentor`.
         pseudo_label_loss: :class:`BEVPseudoLabelLoss` config (threshold, ``confidence_threshold`` tau,
             criterion, ``loss_weight``).
         strong_perturbations: Perturbation chain drawn twice per step for the two strong views.
         feature_dropout: Channel dropout probability of the feature-perturbation stream.
         stream_weights: Weights of strong view 1, strong view 2 and the feature stream.
         semi_train_cfg: ``sup_weight`` (1.0) scales the supervised losses.
+        segmentor_args: ``backbone``, ``neck``, ``view_transformer``, ``decoder``, ``head``,
+            ``data_preprocessor``, ``test_cfg``, ``channels_last``, ``init_cfg``: as :class:`BEVSegmentor`.
     """
 
     def __init__(self,
-                 backbone: dict,
-                 neck: dict,
-                 view_transformer: dict,
-                 decoder: dict,
-                 head: dict,
                  pseudo_label_loss: dict = dict(
                      type='BEVPseudoLabelLoss',
                      threshold=0.5,
@@ -72,20 +67,8 @@ class UniMatchSegmentor(BEVSegmentor):
                  feature_dropout: float = 0.5,
                  stream_weights: Sequence[float] = (0.25, 0.25, 0.5),
                  semi_train_cfg: Optional[dict] = None,
-                 data_preprocessor: Optional[dict] = None,
-                 test_cfg: Optional[dict] = None,
-                 channels_last: bool = False,
-                 init_cfg: Optional[dict] = None) -> None:
-        super().__init__(
-            backbone,
-            neck,
-            view_transformer,
-            decoder,
-            head,
-            data_preprocessor=data_preprocessor,
-            test_cfg=test_cfg,
-            channels_last=channels_last,
-            init_cfg=init_cfg)
+                 **segmentor_args: Any) -> None:
+        super().__init__(**segmentor_args)
         self.semi_train_cfg = {**dict(sup_weight=1.0), **(semi_train_cfg or {})}
         if not 0.0 <= feature_dropout < 1.0:
             raise ValueError(f'UniMatchSegmentor.feature_dropout must lie in [0, 1), got {feature_dropout}')
