@@ -12,7 +12,6 @@ Examples:
 """
 import argparse
 import platform
-import sys
 import time
 from typing import Dict, List, Optional
 
@@ -106,12 +105,9 @@ def benchmark(args: argparse.Namespace) -> Dict:
 
 def main(argv: Optional[List[str]] = None) -> None:
     args = parse_args(argv)
-    try:
-        result = benchmark(args)
-    except (FileNotFoundError, ValueError, KeyError) as error:
-        sys.exit(f'benchmark.py: error: {error.args[0] if error.args else error}')
+    from projects.SemiBEVSeg.semibevseg.analysis import measure_or_exit
     from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
-    print_json_report(result, args.out)
+    print_json_report(measure_or_exit('benchmark.py', lambda: benchmark(args)), args.out)
 
 
 if __name__ == '__main__':

@@ -12,7 +12,6 @@ Examples:
         --shape 600 800 --table
 """
 import argparse
-import sys
 from typing import Dict, List, Optional, Tuple
 
 import torch
@@ -94,11 +93,10 @@ def main(argv: Optional[List[str]] = None) -> None:
     args = parser.parse_args(argv)
     if args.shape and min(args.shape) < 32:
         parser.error(f'--shape {args.shape}: both sides must be at least 32 pixels')
-    try:
-        result = complexity(args.config, tuple(args.shape) if args.shape else None, args.table)
-    except (FileNotFoundError, ValueError, KeyError) as error:
-        sys.exit(f'get_flops.py: error: {error.args[0] if error.args else error}')
+    from projects.SemiBEVSeg.semibevseg.analysis import measure_or_exit
     from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
+    shape = tuple(args.shape) if args.shape else None
+    result = measure_or_exit('get_flops.py', lambda: complexity(args.config, shape, args.table))
     table = result.pop('table', None)
     print_json_report(result, args.out)
     if table:

@@ -12,7 +12,6 @@ Example (the protocol's Semi-BEVseg run at 10 %, seed 0, at iteration 800):
         --checkpoint results/protocol/semibevseg_0.1_seed0/iter_800.pth --batches 8
 """
 import argparse
-import sys
 from typing import List, Optional
 
 
@@ -62,12 +61,9 @@ def measure(args: argparse.Namespace) -> dict:
 
 def main(argv: Optional[List[str]] = None) -> None:
     args = parse_args(argv)
-    try:
-        result = measure(args)
-    except (FileNotFoundError, ValueError, KeyError) as error:
-        sys.exit(f'loss_gradients.py: error: {error.args[0] if error.args else error}')
+    from projects.SemiBEVSeg.semibevseg.analysis import measure_or_exit
     from projects.SemiBEVSeg.semibevseg.fileio import print_json_report
-    print_json_report(result, args.out)
+    print_json_report(measure_or_exit('loss_gradients.py', lambda: measure(args)), args.out)
 
 
 if __name__ == '__main__':

@@ -5,7 +5,8 @@ build a config's model, feed it images of the config's test input size, and give
 ``CAM_FRONT`` intrinsics scaled to that size (no dataset needed).
 """
 import os.path as osp
-from typing import Any, Dict, Optional, Tuple
+import sys
+from typing import Any, Callable, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -30,6 +31,19 @@ def scaled_cam_front_intrinsics(width: int, height: int) -> np.ndarray:
     """:data:`NUSCENES_CAM_FRONT_K` for the full image resized to ``width x height``."""
     from ..structures import scale_intrinsics
     return scale_intrinsics(NUSCENES_CAM_FRONT_K, width / NUSCENES_IMAGE_SIZE[0], height / NUSCENES_IMAGE_SIZE[1])
+
+
+def measure_or_exit(tool: str, measure: Callable[[], Dict]) -> Dict:
+    """``measure()``'s result, or exit with ``<tool>: error: <message>`` on a bad input.
+
+    The errors a missing config or checkpoint, a wrong option value or an unknown config key raise
+    (``FileNotFoundError``, ``ValueError``, ``KeyError``) name what is wrong; a measuring tool shows that one
+    line instead of a traceback. Anything else is a bug and keeps its traceback.
+    """
+    try:
+        return measure()
+    except (FileNotFoundError, ValueError, KeyError) as error:
+        sys.exit(f'{tool}: error: {error.args[0] if error.args else error}')
 
 
 def build_config_model(config: str,
