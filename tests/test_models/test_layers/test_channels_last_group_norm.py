@@ -5,7 +5,8 @@ from mmcv.cnn import build_norm_layer
 from mmdet3d.utils import register_all_modules
 from torch import nn
 
-from projects.SemiBEVSeg.semibevseg.models.layers import FLOAT32_MAX_CHANNELS, ChannelsLastGroupNorm
+from projects.SemiBEVSeg.semibevseg.models.layers import (CONTIGUOUS_MAX_CHANNELS, FLOAT32_MAX_CHANNELS,
+                                                          ChannelsLastGroupNorm)
 
 
 def test_builds_from_norm_cfg_with_the_group_norm_name_and_keys() -> None:
@@ -15,7 +16,11 @@ def test_builds_from_norm_cfg_with_the_group_norm_name_and_keys() -> None:
     assert set(layer.state_dict()) == set(nn.GroupNorm(4, 16).state_dict())
 
 
-@pytest.mark.parametrize('channels', [FLOAT32_MAX_CHANNELS // 2, FLOAT32_MAX_CHANNELS, 4 * FLOAT32_MAX_CHANNELS])
+# Each of the three paths (contiguous bfloat16, float32 copy, channels-last bfloat16) at its edges.
+@pytest.mark.parametrize('channels', [
+    CONTIGUOUS_MAX_CHANNELS // 2, CONTIGUOUS_MAX_CHANNELS, CONTIGUOUS_MAX_CHANNELS + 8, FLOAT32_MAX_CHANNELS,
+    4 * FLOAT32_MAX_CHANNELS
+])
 def test_bfloat16_channels_last_matches_float32_group_norm_in_value_layout_and_gradients(channels: int) -> None:
     torch.manual_seed(0)
     layer = ChannelsLastGroupNorm(channels, 8)

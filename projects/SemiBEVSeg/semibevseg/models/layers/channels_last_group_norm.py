@@ -1,12 +1,16 @@
-"""GroupNorm that avoids PyTorch's slow bfloat16 channels-last CPU backward kernel for narrow layers."""
+"""GroupNorm that avoids PyTorch's slow bfloat16 channels-last CPU kernels for narrow layers."""
 import torch
 import torch.nn.functional as F
 from mmdet3d.registry import MODELS
 from torch import nn
 
-# Measured with torch 2.13 on an AMX CPU (one thread, B = 2): the mixed-type (bfloat16 input, float32 affine)
-# channels-last GroupNorm backward takes 40-54 ms at 32 or 64 channels x 196 x 200 against 18-35 ms for the
-# same layer run in float32, while at 256 and 512 channels the bfloat16 kernel is the faster one (65 vs 229 ms).
+# Measured with torch 2.13 on an AMX CPU, 2 threads, the protocol's CPU decoder (B = 4, forward + backward
+# under bfloat16 autocast): the channels-last GroupNorm kernel is slow for few channels per pixel. Up to
+# CONTIGUOUS_MAX_CHANNELS it is faster to reorder the bfloat16 map to the contiguous layout (a 2-byte copy,
+# each group then one run of memory) and back; up to FLOAT32_MAX_CHANNELS, to normalise a float32 copy. The
+# decoder's forward + backward went 709 -> 563 ms (16 / 32 / 64 / 128-channel layers at 196 x 200 and
+# 98 x 100). Wider layers keep the bfloat16 channels-last kernel, the fastest there (65 vs 229 ms at 256+).
+CONTIGUOUS_MAX_CHANNELS = 32
 FLOAT32_MAX_CHANNELS = 64
 
 
@@ -14,11 +18,12 @@ FLOAT32_MAX_CHANNELS = 64
 class ChannelsLastGroupNorm(nn.GroupNorm):
     """``nn.GroupNorm`` (same parameters, same state-dict keys, same results) with a faster CPU path.
 
-    Under CPU autocast the convolutions before a GroupNorm give it ``bfloat16`` channels-last inputs; for
-    layers of at most :data:`FLOAT32_MAX_CHANNELS` channels this layer normalises them in float32 and casts
-    the output back, which makes the backward pass about twice as fast there. Any other input (float32,
-    CUDA, contiguous, wide layers) goes to ``nn.GroupNorm`` unchanged. Build it with
-    ``norm_cfg=dict(type='ChannelsLastGN', num_groups=16)``; mmcv names it ``gn`` like ``nn.GroupNorm``.
+    Under CPU autocast the convolutions before a GroupNorm give it ``bfloat16`` channels-last inputs. A layer
+    of at most :data:`CONTIGUOUS_MAX_CHANNELS` channels normalises them in the contiguous layout, one of at
+    most :data:`FLOAT32_MAX_CHANNELS` in float32; both give the output back in the input's dtype and
+    channels-last layout. Any other input (float32, CUDA, contiguous, wide layers) goes to ``nn.GroupNorm``
+    unchanged. Build it with ``norm_cfg=dict(type='ChannelsLastGN', num_groups=16)``; mmcv names it ``gn``
+    like ``nn.GroupNorm``.
 
     Args:
         num_channels: Channels ``C`` (first: mmcv's ``build_norm_layer`` passes the channel count
@@ -35,5 +40,8 @@ class ChannelsLastGroupNorm(nn.GroupNorm):
         """``B x C x H x W`` -> ``B x C x H x W`` in ``x``'s dtype and memory format."""
         if (x.dtype == torch.bfloat16 and x.device.type == 'cpu' and self.num_channels <= FLOAT32_MAX_CHANNELS
                 and x.dim() == 4 and x.is_contiguous(memory_format=torch.channels_last)):
+            if self.num_channels <= CONTIGUOUS_MAX_CHANNELS:
+                normalised = F.group_norm(x.contiguous(), self.num_groups, self.weight, self.bias, self.eps)
+                return normalised.contiguous(memory_format=torch.channels_last)
             return F.group_norm(x.float(), self.num_groups, self.weight, self.bias, self.eps).to(x.dtype)
         return super().forward(x)
