@@ -7,7 +7,7 @@ from mmdet3d.structures import Det3DDataSample
 
 from .bev_segmentor import BEVSegmentor
 from .mixed_batch import split_batch, supervised_losses
-from .perturbation_views import align_to_view, build_perturbations, perturb
+from .perturbation_views import align_to_view, build_perturbations, with_perturbed_views
 
 SampleList = List[Det3DDataSample]
 
@@ -47,14 +47,10 @@ class PiModelSegmentor(BEVSegmentor):
         imgs = inputs['imgs']
         labeled, unlabeled = split_batch(data_samples)
         cam2img, img_shape = self.camera_inputs(data_samples, imgs.device)
-        order = labeled + unlabeled
-        batch_imgs, batch_cam2img = [imgs[order]], [cam2img[order]]
-        if unlabeled:
-            view_imgs, view_cam2img = perturb(self.perturbations, imgs[unlabeled], cam2img[unlabeled], img_shape)
-            batch_imgs.append(view_imgs)
-            batch_cam2img.append(view_cam2img)
         # L + 2U images: labeled, unlabeled in their own view, unlabeled perturbed.
-        logits = self.forward_bev(torch.cat(batch_imgs), torch.cat(batch_cam2img), img_shape)['logits']
+        batch_imgs, batch_cam2img = with_perturbed_views(self.perturbations, imgs, cam2img, img_shape, labeled,
+                                                         unlabeled, 1)
+        logits = self.forward_bev(batch_imgs, batch_cam2img, img_shape)['logits']
         num_labeled, num_unlabeled = len(labeled), len(unlabeled)
 
         losses = {}

@@ -8,7 +8,7 @@ from torch import nn
 
 from .bev_segmentor import BEVSegmentor
 from .mixed_batch import split_batch, supervised_losses
-from .perturbation_views import align_to_view, build_perturbations, perturb
+from .perturbation_views import align_to_view, build_perturbations, with_perturbed_views
 
 SampleList = List[Det3DDataSample]
 
@@ -85,14 +85,10 @@ class UniMatchSegmentor(BEVSegmentor):
         imgs = inputs['imgs']
         labeled, unlabeled = split_batch(data_samples)
         cam2img, img_shape = self.camera_inputs(data_samples, imgs.device)
-        order = labeled + unlabeled
-        batch_imgs, batch_cam2img = [imgs[order]], [cam2img[order]]
-        for _ in range(2 if unlabeled else 0):
-            view_imgs, view_cam2img = perturb(self.strong_perturbations, imgs[unlabeled], cam2img[unlabeled], img_shape)
-            batch_imgs.append(view_imgs)
-            batch_cam2img.append(view_cam2img)
         # L + 3U BEV features: labeled, weak, strong 1, strong 2; then the weak ones dropped out.
-        bev_feature = self.extract_bev_feature(torch.cat(batch_imgs), torch.cat(batch_cam2img), img_shape)
+        batch_imgs, batch_cam2img = with_perturbed_views(self.strong_perturbations, imgs, cam2img, img_shape, labeled,
+                                                         unlabeled, 2)
+        bev_feature = self.extract_bev_feature(batch_imgs, batch_cam2img, img_shape)
         num_labeled, num_unlabeled = len(labeled), len(unlabeled)
         weak_feature = bev_feature[num_labeled:num_labeled + num_unlabeled]
         logits = self.decode_bev(torch.cat([bev_feature, self.feature_perturbation(weak_feature)]))
