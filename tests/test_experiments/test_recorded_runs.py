@@ -7,16 +7,17 @@ those runs, and the report would mix two protocols. This test fails on such a ch
 import glob
 import json
 import os.path as osp
+import sys
 from typing import List
 
 import pytest
 
 from projects.SemiBEVSeg.semibevseg.experiments import RunOverrides, build_grid, config_fingerprint, run_config
 
-REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
-PROTOCOL_RESULTS = osp.join(REPO_ROOT, 'results', 'protocol')
-# compare.py's default world; the fingerprint counts the data root, so the recorded runs used this one.
-PROTOCOL_DATA_ROOT = 'data/synthetic-3way'
+sys.path.insert(0, osp.abspath(osp.join(osp.dirname(__file__), '..', '..', 'tools', 'experiments')))
+import compare  # noqa: E402
+
+PROTOCOL_RESULTS = osp.join(compare.REPO_ROOT, 'results', 'protocol')
 
 
 def recorded_runs() -> List[str]:
@@ -31,11 +32,12 @@ def test_the_repository_records_protocol_runs() -> None:
 def test_a_recorded_run_is_the_run_its_config_builds_today(record_path: str) -> None:
     with open(record_path) as stream:
         record = json.load(stream)
-    (run, ) = build_grid([record['method']], [record['ratio']], [record['seed']], REPO_ROOT)
+    (run, ) = build_grid([record['method']], [record['ratio']], [record['seed']], compare.REPO_ROOT)
     assert run.name == record['run'] == osp.basename(osp.dirname(record_path))
     assert run.method.config_path(run.ratio, '') == record['config']
-    cfg = run_config(run, REPO_ROOT, osp.join('results', 'protocol', run.name),
-                     RunOverrides(data_root=PROTOCOL_DATA_ROOT))
+    # As compare.py builds it on its default world (the fingerprint counts the data root).
+    cfg = run_config(run, compare.REPO_ROOT, osp.join('results', 'protocol', run.name),
+                     RunOverrides(data_root=compare.DEFAULT_DATA_ROOT))
     assert config_fingerprint(cfg) == record['fingerprint'], (
         f'{record["config"]} no longer builds the run recorded in {record_path}: rerun it under a new work dir, '
         'or restore the config')

@@ -9,7 +9,8 @@ from torch import nn
 # CONTIGUOUS_MAX_CHANNELS it is faster to reorder the bfloat16 map to the contiguous layout (a 2-byte copy,
 # each group then one run of memory) and back; up to FLOAT32_MAX_CHANNELS, to normalise a float32 copy. The
 # decoder's forward + backward went 709 -> 563 ms (16 / 32 / 64 / 128-channel layers at 196 x 200 and
-# 98 x 100). Wider layers keep the bfloat16 channels-last kernel, the fastest there (65 vs 229 ms at 256+).
+# 98 x 100). Wider layers keep the bfloat16 channels-last kernel, the fastest there (an earlier one-thread,
+# B = 2 measurement: 65 ms against 229 ms for the float32 copy at 256 and 512 channels).
 CONTIGUOUS_MAX_CHANNELS = 32
 FLOAT32_MAX_CHANNELS = 64
 

@@ -37,9 +37,11 @@ def with_perturbed_views(perturbations: nn.ModuleList, imgs: torch.Tensor, cam2i
 
     Args:
         perturbations: Applied (each view drawn anew) to the unlabeled images.
-        imgs: ``B x 3 x H x W`` images of the mixed batch; cam2img: their ``B x 3 x 3`` K.
+        imgs: ``B x 3 x H x W`` images of the mixed batch.
+        cam2img: Their ``B x 3 x 3`` K.
         img_shape: ``(H, W)`` of the images.
-        labeled: Batch indices of the ``L`` labeled samples; unlabeled: of the ``U`` unlabeled ones.
+        labeled: Batch indices of the ``L`` labeled samples.
+        unlabeled: Batch indices of the ``U`` unlabeled samples.
         num_views: Perturbed copies of the unlabeled images (none when ``U = 0``).
 
     Returns:
