@@ -26,8 +26,12 @@ setup(
     version='0.1.0',
     description='Semi-supervised monocular BEV semantic segmentation on nuScenes (OpenMMLab plugin)',
     packages=find_packages(include=['projects', 'projects.*']),
-    # PON's scene split ships with the package, so non-editable installs find it too.
-    package_data={'projects.SemiBEVSeg.semibevseg.datasets': ['splits/*.json']},
+    # PON's scene split and the fused GroupNorm's C++ source (compiled on first use) ship with the package, so
+    # non-editable installs find them too.
+    package_data={
+        'projects.SemiBEVSeg.semibevseg.datasets': ['splits/*.json'],
+        'projects.SemiBEVSeg.semibevseg.models.layers': ['csrc/*.cpp'],
+    },
     python_requires='>=3.10',
     install_requires=parse_requirements('runtime'),
     extras_require={

@@ -10,12 +10,14 @@ Examples:
     python benchmarks/train_step.py --config configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py
     python benchmarks/train_step.py --device cuda --amp --batch-sizes 4 8
     python benchmarks/train_step.py --step semi --batch-sizes 2   # 2 labeled + 2 unlabeled vs 2 labeled
+    python benchmarks/train_step.py --amp --profile              # + where the step's CPU time goes, by kind of op
 """
 import argparse
 import contextlib
 import json
 import os.path as osp
 import platform
+import re
 import resource
 import subprocess
 import sys
@@ -60,6 +62,12 @@ def parse_args(argv: List[str] = None) -> argparse.Namespace:
         help='with --amp: the autocast dtype (float16: CUDA only, with a loss scaler)')
     parser.add_argument('--threads', type=int, default=None, help='torch CPU threads (default: torch\'s)')
     parser.add_argument('--cfg-options', nargs='+', default=[], help='key=value config overrides')
+    parser.add_argument(
+        '--profile',
+        action='store_true',
+        help='after the timed iterations, profile as many more with torch.profiler and report the self CPU '
+        'time per iteration by kind of op (convolution, normalisation, copy / cast, ...) and the top ops (the '
+        'peak RSS then includes the profiler\'s records)')
     parser.add_argument('--out', help='also write the JSON here')
     parser.add_argument('--worker', action='store_true', help=argparse.SUPPRESS)
     return parser.parse_args(argv)
@@ -165,6 +173,51 @@ def semi_reference_step(model, optim_wrapper, batch_size: int, width: int, heigh
 
 STEPS.update({'semi': semi_step, 'semi-sup': semi_reference_step})
 
+# Kinds of op for --profile, first match wins. They answer the question mixed precision raises: bfloat16
+# speeds up the convolutions (AMX), not the memory-bound rest, and adds casts and layout copies.
+OP_KINDS = (
+    ('convolution', re.compile(r'convolution')),
+    ('normalisation', re.compile(r'group_norm|batch_norm|layer_norm')),
+    ('copy_cast', re.compile(r'^aten::(copy_|_to_copy|to|contiguous|clone)$')),
+    ('grid_sample', re.compile(r'grid_sampler')),
+    ('elementwise',
+     re.compile(r'^aten::(_foreach_)?(add|sub|mul|div|addcmul|addcdiv|lerp|sqrt|rsqrt|threshold_backward|'
+                r'clamp_min|relu|sigmoid|sigmoid_backward|where|fill|zero|exp|log|pow|neg|abs)_?$')),
+)
+
+
+def op_kind(name: str) -> str:
+    """The kind of a profiler event name (``'aten::mkldnn_convolution'`` -> ``'convolution'``), else ``'other'``."""
+    return next((kind for kind, pattern in OP_KINDS if pattern.search(name)), 'other')
+
+
+def profile_step(step: Callable[[], None], iters: int, device: torch.device, top: int = 12) -> dict:
+    """Self CPU seconds per iteration of ``iters`` profiled steps, by kind of op and for the ``top`` ops."""
+    with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as profiler:
+        for _ in range(iters):
+            step()
+        synchronize(device)
+    events = [event for event in profiler.key_averages() if event.self_cpu_time_total > 0]
+    by_kind: Dict[str, float] = {}
+    for event in events:
+        kind = op_kind(event.key)
+        by_kind[kind] = by_kind.get(kind, 0.0) + event.self_cpu_time_total / 1e6 / iters
+    events.sort(key=lambda event: event.self_cpu_time_total, reverse=True)
+    return dict(
+        iters=iters,
+        self_cpu_seconds_per_iter=round(sum(by_kind.values()), 4),
+        by_kind={
+            kind: round(seconds, 4)
+            for kind, seconds in sorted(by_kind.items(), key=lambda item: -item[1])
+        },
+        top_ops=[
+            dict(
+                name=event.key,
+                kind=op_kind(event.key),
+                self_cpu_seconds_per_iter=round(event.self_cpu_time_total / 1e6 / iters, 4),
+                calls_per_iter=event.count / iters) for event in events[:top]
+        ])
+
 
 def peak_rss_bytes() -> int:
     usage = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -217,6 +270,7 @@ def run_worker(args: argparse.Namespace) -> dict:
         times.append(time.perf_counter() - start)
         cpu_times.append(time.process_time() - cpu_start)
     train_cuda_peak = torch.cuda.max_memory_allocated(device) if device.type == 'cuda' else None
+    profile = profile_step(step, args.iters, device) if args.profile else None
 
     model.eval()
     batch = make_batch(batch_size, width, height, seed=1)
@@ -242,6 +296,8 @@ def run_worker(args: argparse.Namespace) -> dict:
         process_cpu_seconds_per_iter=float(np.mean(cpu_times)),
         inference_images_per_s=batch_size * args.infer_iters / infer_time,
         peak_rss_gb=peak_rss_bytes() / 1e9)
+    if profile:
+        result['profile'] = profile
     if device.type == 'cuda':
         result['cuda_peak_train_gb'] = train_cuda_peak / 1e9
         result['cuda_peak_gb'] = torch.cuda.max_memory_allocated(device) / 1e9
@@ -259,6 +315,8 @@ def run_in_worker(args: argparse.Namespace, batch_size: int, step: str) -> dict:
         argv += ['--input-size', *map(str, args.input_size)]
     if args.amp:
         argv += ['--amp', '--amp-dtype', args.amp_dtype]
+    if args.profile:
+        argv.append('--profile')
     if args.cfg_options:
         argv += ['--cfg-options', *args.cfg_options]
     completed = subprocess.run(argv, cwd=REPO_ROOT, capture_output=True, text=True)
@@ -295,6 +353,7 @@ def main() -> None:
         step=args.step,
         amp=args.amp,
         amp_dtype=args.amp_dtype,
+        profile=args.profile,
         input_size=args.input_size,
         torch=torch.__version__,
         threads=args.threads or torch.get_num_threads(),

@@ -72,5 +72,7 @@ echo "[setup] installing the OpenMMLab stack, the test and the lint tools"
 "${pip[@]}" --no-build-isolation --no-deps -e .
 "$venv/bin/python" -c "import mmcv.ops, mmdet3d.models, mmseg.models, nuscenes, projects.SemiBEVSeg.semibevseg"
 "$venv/bin/python" tools/misc/mmcv_build_plan.py --verify "${plan[cuda_ops]}"
+echo "[setup] compiling the fused GroupNorm kernel (about 30 s, cached per machine; torch's kernels if it fails)"
+"$venv/bin/python" -c "from projects.SemiBEVSeg.semibevseg.models.layers import load_fused_group_norm as load; load()"
 echo "$requirements_hash" > "$stamp"
 echo "[setup] done: activate with 'source .venv/bin/activate'"

@@ -7,6 +7,18 @@ from torch import nn
 
 from projects.SemiBEVSeg.semibevseg.models.layers import (CONTIGUOUS_MAX_CHANNELS, FLOAT32_MAX_CHANNELS,
                                                           ChannelsLastGroupNorm)
+from projects.SemiBEVSeg.semibevseg.models.layers import channels_last_group_norm as group_norm_module
+from projects.SemiBEVSeg.semibevseg.models.layers import fused_group_norm_available
+
+
+@pytest.fixture(params=['fused kernel', 'torch kernels'])
+def kernel(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Run a test on the compiled kernel and on the paths used where it cannot be built."""
+    if request.param == 'torch kernels':
+        monkeypatch.setattr(group_norm_module, 'fused_group_norm_available', lambda: False)
+    else:
+        assert fused_group_norm_available(), 'the fused GroupNorm kernel did not build on this machine'
+    return request.param
 
 
 def test_builds_from_norm_cfg_with_the_group_norm_name_and_keys() -> None:
@@ -16,12 +28,14 @@ def test_builds_from_norm_cfg_with_the_group_norm_name_and_keys() -> None:
     assert set(layer.state_dict()) == set(nn.GroupNorm(4, 16).state_dict())
 
 
-# Each of the three paths (contiguous bfloat16, float32 copy, channels-last bfloat16) at its edges.
+# The fused kernel, and each of torch's three paths (contiguous bfloat16, float32 copy, channels-last bfloat16)
+# at its edges.
 @pytest.mark.parametrize('channels', [
     CONTIGUOUS_MAX_CHANNELS // 2, CONTIGUOUS_MAX_CHANNELS, CONTIGUOUS_MAX_CHANNELS + 8, FLOAT32_MAX_CHANNELS,
     4 * FLOAT32_MAX_CHANNELS
 ])
-def test_bfloat16_channels_last_matches_float32_group_norm_in_value_layout_and_gradients(channels: int) -> None:
+def test_bfloat16_channels_last_matches_float32_group_norm_in_value_layout_and_gradients(channels: int,
+                                                                                         kernel: str) -> None:
     torch.manual_seed(0)
     layer = ChannelsLastGroupNorm(channels, 8)
     with torch.no_grad():

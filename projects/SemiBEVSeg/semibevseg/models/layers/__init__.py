@@ -1,3 +1,7 @@
 from .channels_last_group_norm import CONTIGUOUS_MAX_CHANNELS, FLOAT32_MAX_CHANNELS, ChannelsLastGroupNorm
+from .fused_group_norm import FusedChannelsLastGroupNorm, fused_group_norm_available, load_fused_group_norm
 
-__all__ = ['ChannelsLastGroupNorm', 'CONTIGUOUS_MAX_CHANNELS', 'FLOAT32_MAX_CHANNELS']
+__all__ = [
+    'ChannelsLastGroupNorm', 'CONTIGUOUS_MAX_CHANNELS', 'FLOAT32_MAX_CHANNELS', 'FusedChannelsLastGroupNorm',
+    'fused_group_norm_available', 'load_fused_group_norm'
+]

@@ -1,9 +1,12 @@
-"""GroupNorm that avoids PyTorch's slow bfloat16 channels-last CPU kernels for narrow layers."""
+"""GroupNorm that avoids PyTorch's slow bfloat16 channels-last CPU kernels."""
 import torch
 import torch.nn.functional as F
 from mmdet3d.registry import MODELS
 from torch import nn
 
+from .fused_group_norm import FusedChannelsLastGroupNorm, fused_group_norm_available
+
+# Where the compiled kernel (fused_group_norm.py) cannot be built, torch's kernels are used as follows.
 # Measured with torch 2.13 on an AMX CPU, 2 threads, the protocol's CPU decoder (B = 4, forward + backward
 # under bfloat16 autocast): the channels-last GroupNorm kernel is slow for few channels per pixel. Up to
 # CONTIGUOUS_MAX_CHANNELS it is faster to reorder the bfloat16 map to the contiguous layout (a 2-byte copy,
@@ -19,12 +22,14 @@ FLOAT32_MAX_CHANNELS = 64
 class ChannelsLastGroupNorm(nn.GroupNorm):
     """``nn.GroupNorm`` (same parameters, same state-dict keys, same results) with a faster CPU path.
 
-    Under CPU autocast the convolutions before a GroupNorm give it ``bfloat16`` channels-last inputs. A layer
-    of at most :data:`CONTIGUOUS_MAX_CHANNELS` channels normalises them in the contiguous layout, one of at
-    most :data:`FLOAT32_MAX_CHANNELS` in float32; both give the output back in the input's dtype and
-    channels-last layout. Any other input (float32, CUDA, contiguous, wide layers) goes to ``nn.GroupNorm``
-    unchanged. Build it with ``norm_cfg=dict(type='ChannelsLastGN', num_groups=16)``; mmcv names it ``gn``
-    like ``nn.GroupNorm``.
+    Under CPU autocast the convolutions before a GroupNorm give it ``bfloat16`` channels-last inputs. These
+    go to the compiled kernel of :mod:`.fused_group_norm` (two passes over memory each way, in the
+    channels-last layout; 2-4x faster than the best of torch's paths on the decoder's maps). Without it, a
+    layer of at most :data:`CONTIGUOUS_MAX_CHANNELS` channels normalises them in the contiguous layout, one
+    of at most :data:`FLOAT32_MAX_CHANNELS` in float32. Either way the output has the input's dtype and
+    channels-last layout. Any other input (float32, CUDA, contiguous) goes to ``nn.GroupNorm`` unchanged.
+    Build it with ``norm_cfg=dict(type='ChannelsLastGN', num_groups=16)``; mmcv names it ``gn`` like
+    ``nn.GroupNorm``.
 
     Args:
         num_channels: Channels ``C`` (first: mmcv's ``build_norm_layer`` passes the channel count
@@ -39,8 +44,14 @@ class ChannelsLastGroupNorm(nn.GroupNorm):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """``B x C x H x W`` -> ``B x C x H x W`` in ``x``'s dtype and memory format."""
-        if (x.dtype == torch.bfloat16 and x.device.type == 'cpu' and self.num_channels <= FLOAT32_MAX_CHANNELS
-                and x.dim() == 4 and x.is_contiguous(memory_format=torch.channels_last)):
+        if (x.dtype == torch.bfloat16 and x.device.type == 'cpu' and x.dim() == 4
+                and x.is_contiguous(memory_format=torch.channels_last)):
+            if fused_group_norm_available():
+                weight = self.weight if self.affine else torch.ones(self.num_channels)
+                bias = self.bias if self.affine else torch.zeros(self.num_channels)
+                return FusedChannelsLastGroupNorm.apply(x, weight, bias, self.num_groups, self.eps)
+            if self.num_channels > FLOAT32_MAX_CHANNELS:
+                return super().forward(x)
             if self.num_channels <= CONTIGUOUS_MAX_CHANNELS:
                 normalised = F.group_norm(x.contiguous(), self.num_groups, self.weight, self.bias, self.eps)
                 return normalised.contiguous(memory_format=torch.channels_last)

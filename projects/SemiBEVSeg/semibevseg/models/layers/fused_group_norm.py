@@ -1,0 +1,74 @@
+"""The compiled channels-last bfloat16 GroupNorm (``csrc/channels_last_group_norm.cpp``) and its autograd.
+
+The C++ source is compiled on first use with ``torch.utils.cpp_extension.load`` (about 30 s on 2 cores,
+cached per machine under ``TORCH_EXTENSIONS_DIR``, default ``~/.cache/torch_extensions``; recompiled only when
+the source or torch changes). Where it cannot be built (no C++ compiler), :func:`fused_group_norm_available`
+is ``False`` after one warning that names the reason, and :class:`ChannelsLastGroupNorm` keeps torch's
+kernels.
+"""
+import os.path as osp
+import threading
+from typing import Optional, Tuple
+
+import torch
+from mmengine.logging import print_log
+from torch.autograd.function import once_differentiable
+
+SOURCE = osp.join(osp.dirname(osp.abspath(__file__)), 'csrc', 'channels_last_group_norm.cpp')
+EXTENSION_NAME = 'semibevseg_channels_last_group_norm'
+
+_lock = threading.Lock()
+_state = dict(tried=False, module=None)
+
+
+def load_fused_group_norm():
+    """The compiled module (``forward`` / ``backward``), or ``None`` if it cannot be built (warned once)."""
+    with _lock:
+        if not _state['tried']:
+            _state['tried'] = True
+            try:
+                from torch.utils.cpp_extension import load
+                _state['module'] = load(
+                    EXTENSION_NAME, [SOURCE],
+                    extra_cflags=['-O3', '-fopenmp'],
+                    extra_ldflags=['-fopenmp'],
+                    verbose=False)
+                print_log('ChannelsLastGN: fused channels-last bfloat16 GroupNorm kernel loaded', logger='current')
+            except Exception as error:  # any build failure: keep torch's kernels, say why once
+                print_log(
+                    f'ChannelsLastGN: the fused GroupNorm kernel ({SOURCE}) could not be built, using torch\'s '
+                    f'GroupNorm kernels instead: {type(error).__name__}: {str(error).strip()[-500:]}',
+                    logger='current',
+                    level=30)
+        return _state['module']
+
+
+def fused_group_norm_available() -> bool:
+    """Whether the compiled kernel is (or can be) loaded on this machine."""
+    return load_fused_group_norm() is not None
+
+
+class FusedChannelsLastGroupNorm(torch.autograd.Function):
+    """GroupNorm of a ``B x C x H x W`` bfloat16 channels-last CPU map, output in the same dtype and layout.
+
+    ``weight`` and ``bias`` (``C``, float32) get float32 gradients; the statistics are float32.
+    """
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor, num_groups: int,
+                eps: float) -> torch.Tensor:
+        # Named for torch.profiler (benchmarks/train_step.py --profile counts it as normalisation).
+        with torch.profiler.record_function('semibevseg::channels_last_group_norm'):
+            y, mean, rstd = load_fused_group_norm().forward(x, weight, bias, num_groups, eps)
+        ctx.save_for_backward(x, weight, mean, rstd)
+        ctx.num_groups = num_groups
+        return y
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx, grad_output: torch.Tensor) -> Tuple[Optional[torch.Tensor], ...]:
+        x, weight, mean, rstd = ctx.saved_tensors
+        with torch.profiler.record_function('semibevseg::channels_last_group_norm_backward'):
+            grad_input, grad_weight, grad_bias = load_fused_group_norm().backward(
+                grad_output.contiguous(memory_format=torch.channels_last), x, mean, rstd, weight, ctx.num_groups)
+        return grad_input, grad_weight, grad_bias, None, None
