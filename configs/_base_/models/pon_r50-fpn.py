@@ -55,6 +55,6 @@ model = dict(
         loss=dict(type='BEVDiceLoss', use_valid_mask=True)),
     test_cfg=dict(threshold=0.5),
     # Channels-last convolutions: oneDNN's fast path on the CPU (2x with bfloat16 on AMX, see docs/results.md)
-    # and cuDNN's tensor-core layout on GPUs. ChannelsLastGN is nn.GroupNorm with a faster bfloat16 CPU path
-    # for narrow layers.
+    # and cuDNN's tensor-core layout on GPUs. ChannelsLastGN is nn.GroupNorm with a compiled kernel for
+    # bfloat16 channels-last CPU maps (torch's is slow there).
     channels_last=True)
