@@ -1,4 +1,7 @@
 """The compiled channels-last bfloat16 GroupNorm: nn.GroupNorm's values and gradients at every shape it gets."""
+import os
+import shutil
+
 import pytest
 import torch
 from torch import nn
@@ -7,7 +10,13 @@ from projects.SemiBEVSeg.semibevseg.models.layers import ChannelsLastGroupNorm, 
 from projects.SemiBEVSeg.semibevseg.models.layers import fused_group_norm as fused_module
 from projects.SemiBEVSeg.semibevseg.models.layers import fused_group_norm_available
 
-pytestmark = pytest.mark.skipif(not fused_group_norm_available(), reason='no C++ compiler: kernel not built')
+# Skipped only where no C++ compiler exists; where one does, a kernel that fails to build fails these tests.
+HAS_COMPILER = shutil.which(os.environ.get('CXX', 'c++')) is not None
+pytestmark = pytest.mark.skipif(not HAS_COMPILER, reason='no C++ compiler: the kernel cannot be built here')
+
+
+def test_the_kernel_builds_where_a_compiler_exists() -> None:
+    assert fused_group_norm_available()
 
 
 def _bf16_channels_last(x: torch.Tensor) -> torch.Tensor:
