@@ -78,3 +78,15 @@ def mmengine_messages():
     logger.addHandler(handler)
     yield messages
     logger.removeHandler(handler)
+
+
+@pytest.fixture
+def fused_group_norm_kernel() -> None:
+    """Skip where no C++ compiler exists; where one does, fail if the fused GroupNorm kernel does not build."""
+    import os
+    import shutil
+
+    from projects.SemiBEVSeg.semibevseg.models.layers import fused_group_norm_available
+    if shutil.which(os.environ.get('CXX', 'c++')) is None:
+        pytest.skip('no C++ compiler: the fused GroupNorm kernel cannot be built here')
+    assert fused_group_norm_available(), 'the fused GroupNorm kernel did not build on this machine'

@@ -1,7 +1,4 @@
 """ChannelsLastGroupNorm: a drop-in nn.GroupNorm (names, keys, results) for bfloat16 channels-last inputs."""
-import os
-import shutil
-
 import pytest
 import torch
 from mmcv.cnn import build_norm_layer
@@ -11,7 +8,6 @@ from torch import nn
 from projects.SemiBEVSeg.semibevseg.models.layers import (CONTIGUOUS_MAX_CHANNELS, FLOAT32_MAX_CHANNELS,
                                                           ChannelsLastGroupNorm)
 from projects.SemiBEVSeg.semibevseg.models.layers import channels_last_group_norm as group_norm_module
-from projects.SemiBEVSeg.semibevseg.models.layers import fused_group_norm_available
 
 
 @pytest.fixture(params=['fused kernel', 'torch kernels'])
@@ -19,10 +15,8 @@ def kernel(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> s
     """Run a test on the compiled kernel and on the paths used where it cannot be built."""
     if request.param == 'torch kernels':
         monkeypatch.setattr(group_norm_module, 'fused_group_norm_available', lambda: False)
-    elif shutil.which(os.environ.get('CXX', 'c++')) is None:
-        pytest.skip('no C++ compiler: the fused kernel cannot be built here')
     else:
-        assert fused_group_norm_available(), 'the fused GroupNorm kernel did not build on this machine'
+        request.getfixturevalue('fused_group_norm_kernel')
     return request.param
 
 

@@ -1,7 +1,4 @@
 """The compiled channels-last bfloat16 GroupNorm: nn.GroupNorm's values and gradients at every shape it gets."""
-import os
-import shutil
-
 import pytest
 import torch
 from torch import nn
@@ -11,8 +8,7 @@ from projects.SemiBEVSeg.semibevseg.models.layers import fused_group_norm as fus
 from projects.SemiBEVSeg.semibevseg.models.layers import fused_group_norm_available
 
 # Skipped only where no C++ compiler exists; where one does, a kernel that fails to build fails these tests.
-HAS_COMPILER = shutil.which(os.environ.get('CXX', 'c++')) is not None
-pytestmark = pytest.mark.skipif(not HAS_COMPILER, reason='no C++ compiler: the kernel cannot be built here')
+pytestmark = pytest.mark.usefixtures('fused_group_norm_kernel')
 
 
 def test_the_kernel_builds_where_a_compiler_exists() -> None:

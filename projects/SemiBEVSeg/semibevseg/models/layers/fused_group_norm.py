@@ -6,8 +6,10 @@ the source or torch changes). Where it cannot be built (no C++ compiler), :func:
 is ``False`` after one warning that names the reason, and :class:`ChannelsLastGroupNorm` keeps torch's
 kernels.
 """
+import logging
 import os.path as osp
 import threading
+from types import ModuleType
 from typing import Optional, Tuple
 
 import torch
@@ -21,8 +23,11 @@ _lock = threading.Lock()
 _state = dict(tried=False, module=None)
 
 
-def load_fused_group_norm():
+def load_fused_group_norm() -> Optional[ModuleType]:
     """The compiled module (``forward`` / ``backward``), or ``None`` if it cannot be built (warned once)."""
+    # Every GroupNorm forward and backward asks: after the first answer, no lock on that path.
+    if _state['tried']:
+        return _state['module']
     with _lock:
         if not _state['tried']:
             _state['tried'] = True
@@ -39,7 +44,7 @@ def load_fused_group_norm():
                     f'ChannelsLastGN: the fused GroupNorm kernel ({SOURCE}) could not be built, using torch\'s '
                     f'GroupNorm kernels instead: {type(error).__name__}: {str(error).strip()[-500:]}',
                     logger='current',
-                    level=30)
+                    level=logging.WARNING)
         return _state['module']
 
 
