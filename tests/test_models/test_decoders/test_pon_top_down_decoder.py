@@ -1,8 +1,12 @@
 """PON's top-down decoder: bottleneck stages, x2 transposed-conv upsampling, GroupNorm."""
+import pytest
 import torch
+from mmdet3d.utils import register_all_modules
 from torch import nn
 
 from projects.SemiBEVSeg.semibevseg.models.decoders import PONTopDownDecoder
+from projects.SemiBEVSeg.semibevseg.models.layers import FusedChannelsLastGroupNorm
+from projects.SemiBEVSeg.semibevseg.models.layers import channels_last_group_norm as group_norm_module
 
 
 def test_pon_decoder_maps_the_feature_grid_to_the_label_grid() -> None:
@@ -22,3 +26,47 @@ def test_smaller_decoder_keeps_the_architecture() -> None:
     assert out.shape == (2, 64, 20, 24)
     out.mean().backward()
     assert all(p.grad is not None for p in decoder.parameters())
+
+
+def _bfloat16_gradient_errors(norm_cfg: dict) -> tuple:
+    """Relative gradient error per parameter of a bfloat16 channels-last decoder against float32 GroupNorm."""
+    torch.manual_seed(0)
+    decoder = PONTopDownDecoder(in_channels=16, channels=16, num_blocks=(2, 2), norm_cfg=norm_cfg)
+    reference = PONTopDownDecoder(
+        in_channels=16, channels=16, num_blocks=(2, 2), norm_cfg=dict(type='GN', num_groups=4))
+    reference.load_state_dict(decoder.state_dict())
+    decoder = decoder.to(memory_format=torch.channels_last)
+    x = torch.randn(2, 16, 10, 12)
+    with torch.autocast('cpu', dtype=torch.bfloat16):
+        out = decoder(x.contiguous(memory_format=torch.channels_last))
+    expected = reference(x)
+    assert out.dtype == torch.bfloat16 and out.is_contiguous(memory_format=torch.channels_last)
+    torch.testing.assert_close(out.float(), expected, atol=0.1, rtol=0.05)
+    out.float().square().mean().backward()
+    expected.square().mean().backward()
+    return tuple(((parameter.grad - reference_parameter.grad).norm() / reference_parameter.grad.norm()).item()
+                 for parameter, reference_parameter in zip(decoder.parameters(), reference.parameters()))
+
+
+@pytest.mark.usefixtures('fused_group_norm_kernel')
+def test_bfloat16_decoder_with_fused_norms_is_as_accurate_as_torch_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The CPU configs' decoder (ChannelsLastGN, bfloat16 autocast, channels-last) computes the float32 decoder.
+
+    Every norm runs fused with its ReLU, and each block's last one with the residual add too; its gradients are
+    as close to float32's as those of torch's own bfloat16 kernels (a wrong ReLU mask or a lost residual
+    gradient would be off by far more: bfloat16 alone is 5-17 % at this depth from a random initialisation).
+    """
+    register_all_modules(init_default_scope=True)
+    norm_cfg = dict(type='ChannelsLastGN', num_groups=4)
+    fused_calls = []
+    apply = FusedChannelsLastGroupNorm.apply
+    with monkeypatch.context() as patch:
+        patch.setattr(FusedChannelsLastGroupNorm, 'apply', lambda *args: fused_calls.append(
+            (args[5] is not None, args[6])) or apply(*args))
+        fused_errors = _bfloat16_gradient_errors(norm_cfg)
+    # 4 blocks x 3 norms with their ReLU (the last one with the identity added); the 2 shortcut norms plain.
+    assert sorted(fused_calls) == [(False, False)] * 2 + [(False, True)] * 8 + [(True, True)] * 4
+    monkeypatch.setattr(group_norm_module, 'fused_group_norm_available', lambda: False)
+    torch_errors = _bfloat16_gradient_errors(norm_cfg)
+    for index, (fused_error, torch_error) in enumerate(zip(fused_errors, torch_errors)):
+        assert fused_error < 1.25 * torch_error + 0.02, (index, fused_error, torch_error)

@@ -124,3 +124,19 @@ def test_a_failed_build_warns_once_and_leaves_torch_kernels(monkeypatch: pytest.
     reference.load_state_dict(layer.state_dict())
     x = _bf16_channels_last(torch.randn(2, 16, 5, 6))
     torch.testing.assert_close(layer(x).float(), reference(x.float()), atol=3e-2, rtol=2e-2)
+
+
+@pytest.mark.parametrize('capability, flag', [('AVX512', '-mavx512bw'), ('AVX2', '-mavx2'), ('DEFAULT', None)])
+def test_builds_one_extension_per_cpu_capability_with_its_instruction_set(capability: str, flag: str,
+                                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """A kernel built for AVX-512 must never load on an AVX2 machine sharing the cache: names differ per level."""
+    import torch.utils.cpp_extension
+    builds = []
+    monkeypatch.setattr(fused_module, '_state', dict(tried=False, module=None))
+    monkeypatch.setattr(torch.backends.cpu, 'get_cpu_capability', lambda: capability)
+    monkeypatch.setattr(torch.utils.cpp_extension, 'load', lambda name, sources, **kwargs: builds.append(
+        (name, kwargs['extra_cflags'])) or object())
+    assert fused_group_norm_available()
+    (name, flags), = builds
+    assert name == f'{fused_module.EXTENSION_NAME}_{capability.lower()}'
+    assert '-O3' in flags and (flag in flags if flag else not any(f.startswith('-mavx') for f in flags))

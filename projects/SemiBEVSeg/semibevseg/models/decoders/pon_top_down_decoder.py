@@ -7,6 +7,8 @@ from mmdet3d.registry import MODELS
 from mmengine.model import BaseModule
 from torch import nn
 
+from ..layers import normalise_add_relu
+
 
 class UpsamplingBottleneck(nn.Module):
     """A ResNet bottleneck whose optional x2 upsampling is a transposed convolution.
@@ -35,7 +37,6 @@ class UpsamplingBottleneck(nn.Module):
         self.norm2 = build_norm_layer(norm_cfg, channels)[1]
         self.conv3 = nn.Conv2d(channels, out_channels, 1, bias=False)
         self.norm3 = build_norm_layer(norm_cfg, out_channels)[1]
-        self.relu = nn.ReLU(inplace=True)
         self.shortcut = None
         if upsample or in_channels != out_channels:
             conv = (
@@ -46,10 +47,10 @@ class UpsamplingBottleneck(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """``B x C_in x Z x X`` -> ``B x 4 channels x Z' x X'`` (``Z' = 2 Z`` when upsampling)."""
         identity = x if self.shortcut is None else self.shortcut(x)
-        out = self.relu(self.norm1(self.conv1(x)))
-        out = self.relu(self.norm2(self.conv2(out)))
-        out = self.norm3(self.conv3(out))
-        return self.relu(out + identity)
+        # Norm, residual add and ReLU in one pass where the norm is ChannelsLastGN (the CPU configs).
+        out = normalise_add_relu(self.norm1, self.conv1(x))
+        out = normalise_add_relu(self.norm2, self.conv2(out))
+        return normalise_add_relu(self.norm3, self.conv3(out), identity)
 
 
 @MODELS.register_module()

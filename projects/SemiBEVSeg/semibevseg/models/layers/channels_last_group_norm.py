@@ -1,4 +1,6 @@
-"""GroupNorm that avoids PyTorch's slow bfloat16 channels-last CPU kernels."""
+"""GroupNorm that avoids PyTorch's slow bfloat16 channels-last CPU kernels, and fuses a residual add and ReLU."""
+from typing import Optional
+
 import torch
 import torch.nn.functional as F
 from mmdet3d.registry import MODELS
@@ -42,18 +44,58 @@ class ChannelsLastGroupNorm(nn.GroupNorm):
     def __init__(self, num_channels: int, num_groups: int, eps: float = 1e-5, affine: bool = True) -> None:
         super().__init__(num_groups, num_channels, eps=eps, affine=affine)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """``B x C x H x W`` -> ``B x C x H x W`` in ``x``'s dtype and memory format."""
+    def forward(self, x: torch.Tensor, residual: Optional[torch.Tensor] = None, relu: bool = False) -> torch.Tensor:
+        """``act(GroupNorm(x) [+ residual])``: ``B x C x H x W`` -> ``B x C x H x W`` in ``x``'s dtype and layout.
+
+        Args:
+            x: The map to normalise.
+            residual: Added after the normalisation (a ResNet block's identity), ``B x C x H x W``.
+            relu: Apply a ReLU last. On the compiled kernel's inputs the add and the ReLU happen in its own
+                pass over the map (one pass fewer each forward, the ReLU's mask pass fewer backward).
+        """
         if (x.dtype == torch.bfloat16 and x.device.type == 'cpu' and x.dim() == 4
                 and x.is_contiguous(memory_format=torch.channels_last)):
-            if fused_group_norm_available():
+            if fused_group_norm_available() and (residual is None or _is_like(residual, x)):
                 weight = self.weight if self.affine else torch.ones(self.num_channels)
                 bias = self.bias if self.affine else torch.zeros(self.num_channels)
-                return FusedChannelsLastGroupNorm.apply(x, weight, bias, self.num_groups, self.eps)
-            if self.num_channels > FLOAT32_MAX_CHANNELS:
-                return super().forward(x)
-            if self.num_channels <= CONTIGUOUS_MAX_CHANNELS:
-                normalised = F.group_norm(x.contiguous(), self.num_groups, self.weight, self.bias, self.eps)
-                return normalised.contiguous(memory_format=torch.channels_last)
-            return F.group_norm(x.float(), self.num_groups, self.weight, self.bias, self.eps).to(x.dtype)
-        return super().forward(x)
+                return FusedChannelsLastGroupNorm.apply(x, weight, bias, self.num_groups, self.eps, residual, relu)
+            normalised = self._torch_kernels_channels_last(x)
+        else:
+            normalised = super().forward(x)
+        if residual is not None:
+            normalised = normalised + residual
+        return F.relu(normalised, inplace=True) if relu else normalised
+
+    def _torch_kernels_channels_last(self, x: torch.Tensor) -> torch.Tensor:
+        """Without the compiled kernel: the fastest of torch's paths for a bfloat16 channels-last map."""
+        if self.num_channels > FLOAT32_MAX_CHANNELS:
+            return super().forward(x)
+        if self.num_channels <= CONTIGUOUS_MAX_CHANNELS:
+            normalised = F.group_norm(x.contiguous(), self.num_groups, self.weight, self.bias, self.eps)
+            return normalised.contiguous(memory_format=torch.channels_last)
+        return F.group_norm(x.float(), self.num_groups, self.weight, self.bias, self.eps).to(x.dtype)
+
+
+def _is_like(residual: torch.Tensor, x: torch.Tensor) -> bool:
+    """Whether the kernel can add ``residual`` to ``x``'s map as it is (same shape, dtype, device and layout)."""
+    return (residual.shape == x.shape and residual.dtype == x.dtype and residual.device == x.device
+            and residual.is_contiguous(memory_format=torch.channels_last))
+
+
+def normalise_add_relu(norm: nn.Module, x: torch.Tensor, residual: Optional[torch.Tensor] = None) -> torch.Tensor:
+    """``relu(norm(x) [+ residual])`` for any norm layer; one fused pass where ``norm`` is a ChannelsLastGN.
+
+    Args:
+        norm: The norm layer (``nn.GroupNorm``, ``ChannelsLastGN``, BatchNorm, ...).
+        x: ``B x C x H x W`` map to normalise.
+        residual: ``B x C x H x W`` map added before the ReLU, or None.
+
+    Returns:
+        ``B x C x H x W``.
+    """
+    if isinstance(norm, ChannelsLastGroupNorm):
+        return norm(x, residual=residual, relu=True)
+    normalised = norm(x)
+    if residual is not None:
+        normalised = normalised + residual
+    return F.relu(normalised, inplace=True)
