@@ -110,3 +110,12 @@ def test_input_size_and_focal_length_keep_the_pon_pyramid_valid() -> None:
     assert layout[0].z_max == 50.0 and layout[-1].z_min == 1.0
     # Finest (farthest) level first; each band starts where the next, nearer one ends.
     assert all(farther.z_min == nearer.z_max for farther, nearer in zip(layout[:-1], layout[1:]))
+
+
+@pytest.mark.parametrize('ratio', RATIOS)
+def test_every_method_keeps_the_grids_optimiser_while_the_cpu_configs_use_fused_adam(ratio: float) -> None:
+    """The CPU configs moved to fused Adam after the grid started; all the grid's runs keep the for-loop Adam."""
+    cpu_config = Config.fromfile(osp.join(REPO_ROOT, 'configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py'))
+    assert cpu_config.optim_wrapper.optimizer == dict(type='Adam', lr=1e-3, fused=True)
+    for method in PROTOCOL_METHODS:
+        assert _config(method, ratio).optim_wrapper.optimizer == dict(type='Adam', lr=1e-3), method

@@ -39,6 +39,9 @@
 # - now 3,200 (lr step 2,400, validation every 400): 14.8 epochs of the 432 labeled images at 10 %, ~35 min
 #   per sup-only and ~80 min per semi run; the 10 % grid of one seed (5 methods) is ~5 h.
 protocol_data_root = 'data/synthetic-3way/'
+# The grid's optimiser, fixed when its first runs started: Adam's for-loop implementation. The CPU configs later
+# moved to fused Adam (the same update, rounded differently); every run of the grid keeps one implementation.
+protocol_optimizer = dict(_delete_=True, type='Adam', lr=1e-3)
 protocol_input_size = (256, 144)  # (W, H)
 protocol_reference_focal_length = 201.6
 protocol_bev_grid = dict(x_min=-25.0, x_max=25.0, z_min=1.0, z_max=50.0, resolution=0.25)
