@@ -93,10 +93,13 @@ def test_nan_stays_in_its_group() -> None:
 def test_runs_under_inference_mode_like_the_teacher() -> None:
     layer = ChannelsLastGroupNorm(16, 4)
     x = _bf16_channels_last(torch.randn(2, 16, 9, 11))
+    residual = _bf16_channels_last(torch.randn(2, 16, 9, 11))
     with torch.inference_mode():
         y = layer(x)
-    torch.testing.assert_close(
-        y.float(), nn.functional.group_norm(x.float(), 4, layer.weight, layer.bias), atol=3e-2, rtol=2e-2)
+        y_fused = layer(x, residual=residual, relu=True)
+    expected = nn.functional.group_norm(x.float(), 4, layer.weight, layer.bias)
+    torch.testing.assert_close(y.float(), expected, atol=3e-2, rtol=2e-2)
+    torch.testing.assert_close(y_fused.float(), torch.relu(expected + residual.float()), atol=3e-2, rtol=2e-2)
 
 
 def test_bad_input_is_named() -> None:
