@@ -113,9 +113,9 @@ def test_input_size_and_focal_length_keep_the_pon_pyramid_valid() -> None:
 
 
 @pytest.mark.parametrize('ratio', RATIOS)
-def test_every_method_keeps_the_grids_optimiser_while_the_cpu_configs_use_fused_adam(ratio: float) -> None:
-    """The CPU configs moved to fused Adam after the grid started; all the grid's runs keep the for-loop Adam."""
+def test_every_method_trains_with_the_cpu_configs_optimiser(ratio: float) -> None:
+    """Fused Adam, the CPU configs' (the same for every method: the grid compares methods, not optimisers)."""
     cpu_config = Config.fromfile(osp.join(REPO_ROOT, 'configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py'))
     assert cpu_config.optim_wrapper.optimizer == dict(type='Adam', lr=1e-3, fused=True)
     for method in PROTOCOL_METHODS:
-        assert _config(method, ratio).optim_wrapper.optimizer == dict(type='Adam', lr=1e-3), method
+        assert _config(method, ratio).optim_wrapper.optimizer == cpu_config.optim_wrapper.optimizer, method

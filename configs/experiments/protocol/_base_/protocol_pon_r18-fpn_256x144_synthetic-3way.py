@@ -29,7 +29,9 @@
 # CPU configs (their optim_wrapper: MixedPrecisionOptimWrapper, dtype auto; the speed target is <= 0.5x).
 # Schedule: sup-only at 400 x 300 on all 720 images of the default world flattened at ~1,500 iterations,
 # about 4 epochs of its labeled set (README). Measured with bf16 on free cores: ~0.6 s per sup-only and ~1.4 s
-# per semi iteration. Check the first run's seconds_per_iter in results.json before planning the rest; if
+# per semi iteration before the fused kernels (the first grid, commit 6373a95); after them and fused Adam
+# (session 8, benchmarks/quickstart_iteration_times.py) 0.35 s and 0.71 s, float32 0.57 s and 1.68 s.
+# Check the first run's seconds_per_iter in results.json before planning the rest; if
 # sup-only's validation curve is still climbing at the end, raise protocol_max_iters here (every method
 # follows). History, decided on validation curves only (test numbers of superseded runs are kept in
 # docs/results.md and results/protocol_superseded/):
@@ -39,9 +41,6 @@
 # - now 3,200 (lr step 2,400, validation every 400): 14.8 epochs of the 432 labeled images at 10 %, ~35 min
 #   per sup-only and ~80 min per semi run; the 10 % grid of one seed (5 methods) is ~5 h.
 protocol_data_root = 'data/synthetic-3way/'
-# The grid's optimiser, fixed when its first runs started: Adam's for-loop implementation. The CPU configs later
-# moved to fused Adam (the same update, rounded differently); every run of the grid keeps one implementation.
-protocol_optimizer = dict(_delete_=True, type='Adam', lr=1e-3)
 protocol_input_size = (256, 144)  # (W, H)
 protocol_reference_focal_length = 201.6
 protocol_bev_grid = dict(x_min=-25.0, x_max=25.0, z_min=1.0, z_max=50.0, resolution=0.25)
