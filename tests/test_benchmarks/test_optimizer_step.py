@@ -1,8 +1,7 @@
 """benchmarks/optimizer_step.py: the config's optimiser step timed per torch implementation."""
-import json
 import os.path as osp
-import subprocess
 import sys
+from typing import Callable
 
 from mmengine.config import Config
 
@@ -16,18 +15,9 @@ def test_settings_are_the_configs_optimiser_without_its_implementation_switch() 
     assert optimizer_step.optimizer_settings(config) == dict(type='Adam', lr=1e-3)
 
 
-def test_times_each_implementation_of_the_cpu_configs_adam() -> None:
-    completed = subprocess.run([
-        sys.executable,
-        osp.join(REPO_ROOT, 'benchmarks', 'optimizer_step.py'), '--implementations', 'for-loop', 'fused', '--steps',
-        '1', '--warmup', '1', '--threads', '1'
-    ],
-                               cwd=REPO_ROOT,
-                               capture_output=True,
-                               text=True,
-                               timeout=600)
-    assert completed.returncode == 0, completed.stderr[-2000:]
-    report = json.loads(completed.stdout[completed.stdout.index('{'):])
+def test_times_each_implementation_of_the_cpu_configs_adam(run_benchmark: Callable[..., dict]) -> None:
+    report = run_benchmark('optimizer_step.py', '--implementations', 'for-loop', 'fused', '--steps', '1', '--warmup',
+                           '1', '--threads', '1')
     assert report['optimizer'] == dict(type='Adam', lr=1e-3)
     assert [run['implementation'] for run in report['runs']] == ['for-loop', 'fused']
     assert all(run['ms_per_step'] > 0 for run in report['runs'])

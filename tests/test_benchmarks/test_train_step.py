@@ -1,8 +1,7 @@
 """benchmarks/train_step.py --profile: where a training step's CPU time goes, by kind of op."""
-import json
 import os.path as osp
-import subprocess
 import sys
+from typing import Callable
 
 import pytest
 
@@ -23,20 +22,11 @@ def test_op_kind_sorts_profiler_names_into_the_kinds_a_reader_compares(name: str
     assert train_step.op_kind(name) == kind
 
 
-def test_profile_reports_self_time_by_kind_and_the_top_ops() -> None:
+def test_profile_reports_self_time_by_kind_and_the_top_ops(run_benchmark: Callable[..., dict]) -> None:
     """The CPU config's step, tiny input: convolutions and GroupNorm appear, the kinds add up, ops sorted."""
-    completed = subprocess.run([
-        sys.executable,
-        osp.join(REPO_ROOT, 'benchmarks', 'train_step.py'), '--config',
-        'configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py', '--profile', '--input-size', '128', '96', '--iters',
-        '1', '--warmup', '0', '--infer-iters', '1', '--threads', '1', '--batch-sizes', '1'
-    ],
-                               cwd=REPO_ROOT,
-                               capture_output=True,
-                               text=True,
-                               timeout=600)
-    assert completed.returncode == 0, completed.stderr[-2000:]
-    report = json.loads(completed.stdout[completed.stdout.index('{'):])
+    report = run_benchmark('train_step.py', '--config', 'configs/pon/pon_r18-fpn_1xb2-2k_synthetic-nus-bevseg.py',
+                           '--profile', '--input-size', '128', '96', '--iters', '1', '--warmup', '0', '--infer-iters',
+                           '1', '--threads', '1', '--batch-sizes', '1')
     assert report['profile'] is True
     profile = report['results'][0]['profile']
     assert profile['iters'] == 1

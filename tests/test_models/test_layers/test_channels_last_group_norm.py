@@ -28,6 +28,24 @@ def test_builds_from_norm_cfg_with_the_group_norm_name_and_keys() -> None:
     assert set(layer.state_dict()) == set(nn.GroupNorm(4, 16).state_dict())
 
 
+def _layer_and_reference(channels: int, groups: int) -> tuple:
+    """A ChannelsLastGN with non-trivial affine parameters and the nn.GroupNorm holding the same ones."""
+    layer = ChannelsLastGroupNorm(channels, groups)
+    with torch.no_grad():
+        layer.weight.uniform_(0.5, 1.5)
+        layer.bias.uniform_(-0.5, 0.5)
+    reference = nn.GroupNorm(groups, channels)
+    reference.load_state_dict(layer.state_dict())
+    return layer, reference
+
+
+def _backward_both(y: torch.Tensor, y_ref: torch.Tensor) -> None:
+    """Back-propagate one random upstream gradient through the bfloat16 output and the float32 reference."""
+    upstream = torch.randn_like(y_ref)
+    y.backward(upstream.to(torch.bfloat16))
+    y_ref.backward(upstream)
+
+
 # The fused kernel, and each of torch's three paths (contiguous bfloat16, float32 copy, channels-last bfloat16)
 # at its edges.
 @pytest.mark.parametrize('channels', [
@@ -37,12 +55,7 @@ def test_builds_from_norm_cfg_with_the_group_norm_name_and_keys() -> None:
 def test_bfloat16_channels_last_matches_float32_group_norm_in_value_layout_and_gradients(channels: int,
                                                                                          kernel: str) -> None:
     torch.manual_seed(0)
-    layer = ChannelsLastGroupNorm(channels, 8)
-    with torch.no_grad():
-        layer.weight.uniform_(0.5, 1.5)
-        layer.bias.uniform_(-0.5, 0.5)
-    reference = nn.GroupNorm(8, channels)
-    reference.load_state_dict(layer.state_dict())
+    layer, reference = _layer_and_reference(channels, 8)
     x = (3 * torch.randn(2, channels, 12, 10) + 1).to(torch.bfloat16).contiguous(memory_format=torch.channels_last)
     x.requires_grad_()
     x_ref = x.detach().float().requires_grad_()
@@ -50,9 +63,7 @@ def test_bfloat16_channels_last_matches_float32_group_norm_in_value_layout_and_g
     y_ref = reference(x_ref)
     assert y.dtype == torch.bfloat16 and y.is_contiguous(memory_format=torch.channels_last)
     torch.testing.assert_close(y.float(), y_ref, atol=3e-2, rtol=2e-2)
-    upstream = torch.randn_like(y_ref)
-    y.backward(upstream.to(torch.bfloat16))
-    y_ref.backward(upstream)
+    _backward_both(y, y_ref)
     torch.testing.assert_close(x.grad.float(), x_ref.grad, atol=3e-2, rtol=5e-2)
     torch.testing.assert_close(layer.weight.grad, reference.weight.grad, atol=0.5, rtol=2e-2)
 
@@ -75,12 +86,7 @@ def test_normalise_add_relu_matches_relu_of_group_norm_plus_residual(with_residu
     A residual in the other layout is not fused but must give the same result.
     """
     torch.manual_seed(1)
-    layer = ChannelsLastGroupNorm(16, 4)
-    with torch.no_grad():
-        layer.weight.uniform_(0.5, 1.5)
-        layer.bias.uniform_(-0.5, 0.5)
-    reference = nn.GroupNorm(4, 16)
-    reference.load_state_dict(layer.state_dict())
+    layer, reference = _layer_and_reference(16, 4)
     x = (2 * torch.randn(2, 16, 9, 11) - 1).to(torch.bfloat16).contiguous(memory_format=torch.channels_last)
     residual = torch.randn(2, 16, 9, 11).to(torch.bfloat16).contiguous(memory_format=residual_layout)
     x.requires_grad_()
@@ -92,9 +98,7 @@ def test_normalise_add_relu_matches_relu_of_group_norm_plus_residual(with_residu
     assert y.dtype == torch.bfloat16 and y.is_contiguous(memory_format=torch.channels_last)
     assert (y == 0).float().mean() > 0.2  # the ReLU clips a good part of the map
     torch.testing.assert_close(y.float(), y_ref, atol=3e-2, rtol=2e-2)
-    upstream = torch.randn_like(y_ref)
-    y.backward(upstream.to(torch.bfloat16))
-    y_ref.backward(upstream)
+    _backward_both(y, y_ref)
     torch.testing.assert_close(x.grad.float(), x_ref.grad, atol=3e-2, rtol=5e-2)
     torch.testing.assert_close(layer.weight.grad, reference.weight.grad, atol=0.3, rtol=2e-2)
     torch.testing.assert_close(layer.bias.grad, reference.bias.grad, atol=0.3, rtol=2e-2)

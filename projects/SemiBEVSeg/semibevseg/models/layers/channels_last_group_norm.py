@@ -62,9 +62,7 @@ class ChannelsLastGroupNorm(nn.GroupNorm):
             normalised = self._torch_kernels_channels_last(x)
         else:
             normalised = super().forward(x)
-        if residual is not None:
-            normalised = normalised + residual
-        return F.relu(normalised, inplace=True) if relu else normalised
+        return _add_and_activate(normalised, residual, relu)
 
     def _torch_kernels_channels_last(self, x: torch.Tensor) -> torch.Tensor:
         """Without the compiled kernel: the fastest of torch's paths for a bfloat16 channels-last map."""
@@ -74,6 +72,13 @@ class ChannelsLastGroupNorm(nn.GroupNorm):
             normalised = F.group_norm(x.contiguous(), self.num_groups, self.weight, self.bias, self.eps)
             return normalised.contiguous(memory_format=torch.channels_last)
         return F.group_norm(x.float(), self.num_groups, self.weight, self.bias, self.eps).to(x.dtype)
+
+
+def _add_and_activate(normalised: torch.Tensor, residual: Optional[torch.Tensor], relu: bool) -> torch.Tensor:
+    """``act(normalised [+ residual])`` in torch's ops, where no fused kernel runs."""
+    if residual is not None:
+        normalised = normalised + residual
+    return F.relu(normalised, inplace=True) if relu else normalised
 
 
 def _is_like(residual: torch.Tensor, x: torch.Tensor) -> bool:
@@ -95,7 +100,4 @@ def normalise_add_relu(norm: nn.Module, x: torch.Tensor, residual: Optional[torc
     """
     if isinstance(norm, ChannelsLastGroupNorm):
         return norm(x, residual=residual, relu=True)
-    normalised = norm(x)
-    if residual is not None:
-        normalised = normalised + residual
-    return F.relu(normalised, inplace=True)
+    return _add_and_activate(norm(x), residual, relu=True)
