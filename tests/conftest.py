@@ -2,6 +2,8 @@
 
 The synthetic world fixture comes first: it is the base of every data test (built once per session).
 """
+from typing import Callable
+
 import pytest
 
 # The tiny world every data test shares: two scenes (two locations, one train and one val scene) of three
@@ -90,3 +92,27 @@ def fused_group_norm_kernel() -> None:
     if shutil.which(os.environ.get('CXX', 'c++')) is None:
         pytest.skip('no C++ compiler: the fused GroupNorm kernel cannot be built here')
     assert fused_group_norm_available(), 'the fused GroupNorm kernel did not build on this machine'
+
+
+@pytest.fixture
+def run_benchmark() -> Callable[..., dict]:
+    """``run_benchmark('train_step.py', '--iters', '1')``: a benchmarks/ script's printed JSON report.
+
+    The script runs as a user runs it (a subprocess from the repository root) and must exit 0.
+    """
+    import json
+    import os.path as osp
+    import subprocess
+    import sys
+    repo_root = osp.abspath(osp.join(osp.dirname(__file__), '..'))
+
+    def run(script: str, *args: str) -> dict:
+        completed = subprocess.run([sys.executable, osp.join(repo_root, 'benchmarks', script), *args],
+                                   cwd=repo_root,
+                                   capture_output=True,
+                                   text=True,
+                                   timeout=600)
+        assert completed.returncode == 0, completed.stderr[-2000:]
+        return json.loads(completed.stdout[completed.stdout.index('{'):])
+
+    return run
