@@ -126,6 +126,23 @@ def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, t
     assert osp.isfile(osp.join(run_dir, 'iter_2.pth')) and not osp.exists(osp.join(run_dir, 'iter_4.pth'))
     assert not osp.exists(osp.join(run_dir, RESULT_FILE)) and not osp.exists(osp.join(work_dir, 'results.json'))
 
+    # The run records the precision it trains in here (dtype 'auto'); a machine that would continue it in
+    # another precision is refused, and the run is left as it was.
+    from projects.SemiBEVSeg.semibevseg.engine.mixed_precision_optim_wrapper import cpu_bfloat16_support
+    here = 'bfloat16' if cpu_bfloat16_support()[0] else 'float32'
+    record_path = osp.join(run_dir, RUN_RECORD)
+    with open(record_path) as stream:
+        record = json.load(stream)
+    assert record['precision'] == here
+    other = 'float32' if here == 'bfloat16' else 'bfloat16'
+    with open(record_path, 'w') as stream:
+        json.dump(dict(record, precision=other), stream)
+    message = _error(argv)
+    assert f'sup-only_0.05_seed0 trained in {other}' in message and 'never continued in another precision' in message
+    assert not osp.exists(osp.join(run_dir, 'iter_4.pth'))
+    with open(record_path, 'w') as stream:
+        json.dump(record, stream)
+
     # Session 2 resumes from iteration 2: validation at 4 only (2 is not redone), then the tests.
     capsys.readouterr()
     compare.main(argv)
@@ -135,6 +152,7 @@ def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, t
     with open(osp.join(run_dir, RESULT_FILE)) as stream:
         result = json.load(stream)
     assert result['resumed'] and result['final']['iter'] == 4 and result['final']['checkpoint'].endswith('iter_4.pth')
+    assert result['precision'] == here
     assert 0 <= result['final']['test']['mIoU'] <= 1 and 'IoU_car' in result['final']['test']
     assert result['best_val']['selected_on'] == 'mIoU' and result['best_val']['test'] is not None
     assert [point['iter'] for point in result['curves']['validation']] == [2, 4]

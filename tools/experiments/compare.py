@@ -30,7 +30,8 @@ from typing import List, Sequence
 from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS,
                                                         PROTOCOL_METHODS, RESULT_FILE, ProtocolError, RunOverrides,
                                                         build_grid, check_world, config_fingerprint, execute_run,
-                                                        run_config, run_state, write_protocol_outputs)
+                                                        recorded_precision, run_config, run_state, training_precision,
+                                                        write_protocol_outputs)
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
 
 # The protocol's configs (configs/experiments/protocol/) are found relative to the repository.
@@ -123,9 +124,14 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
           f'{counts["semibevseg_infos_val.json"]} val, {counts["semibevseg_infos_test.json"]} test images) '
           f'in {args.work_dir}; ' + ', '.join(f'{state}: {list(states.values()).count(state)}'
                                               for state in dict.fromkeys(states.values())))
+    print('[protocol] this machine trains the grid\'s configs in ' +
+          ', '.join(sorted({training_precision(cfg)[1]
+                            for cfg in configs.values()})))
     if args.dry_run:
         for run in runs:
-            print(f'  {run.name:<32} {states[run.name]:<9} {run.method.config_path(run.ratio, "")}')
+            precision = recorded_precision(configs[run.name].work_dir) if states[run.name] != 'new' else None
+            print(
+                f'  {run.name:<32} {states[run.name]:<9} {precision or "-":<9} {run.method.config_path(run.ratio, "")}')
         return {}
     protocol = dict(
         methods=args.methods,

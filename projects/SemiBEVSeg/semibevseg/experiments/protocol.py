@@ -10,7 +10,9 @@ Every run has its own work dir ``<protocol dir>/<method>_<ratio>_seed<k>/`` and 
 - *finished*: ``test_metrics.json``, written atomically as the very last step, exists: skipped.
 
 A run records the fingerprint of its resolved config (``protocol_run.json``); a work dir that holds a run of
-another config (other iterations, world, seed ...) is refused instead of being resumed or mixed with it.
+another config (other iterations, world, seed ...) is refused instead of being resumed or mixed with it. It
+also records the precision it trains in (``optim_wrapper.dtype='auto'`` resolves per machine): a run is
+never continued in another precision than it started in, and the report pairs runs of one precision only.
 Model selection uses the validation scenes only (``save_best``); both the final and the best-on-validation
 checkpoints are then tested on the test scenes, which nothing is selected on.
 """
@@ -33,6 +35,7 @@ from ..datasets.info_files import load_info_file
 from ..engine.config_loading import load_config, runner_config_keys
 from ..fileio import write_json_atomic
 from .config_derivation import evenly_spaced_subset, replace_data_roots, shorten_schedule
+from .run_precision import recorded_precision, training_precision
 from .training_curves import load_scalars, supervised_loss
 
 PROTOCOL_CONFIG_DIR = osp.join('configs', 'experiments', 'protocol')
@@ -393,10 +396,23 @@ def execute_run(run: ProtocolRun, cfg: Config, log: Callable[[str], None] = prin
     if state == 'finished':
         log(f'{run.name}: finished earlier, skipped ({result_path})')
         with open(result_path) as stream:
-            return json.load(stream)
+            result = json.load(stream)
+        return dict(result, precision=recorded_precision(work_dir, result))
+    precision, precision_reason = training_precision(cfg)
     config_path = run.method.config_path(run.ratio, '')
     record_path = osp.join(work_dir, RUN_RECORD)
-    if not osp.isfile(record_path):
+    record = None
+    if osp.isfile(record_path):
+        with open(record_path) as stream:
+            record = json.load(stream)
+    if state in ('partial', 'trained'):
+        started_in = recorded_precision(work_dir, record)
+        if started_in is not None and started_in != precision:
+            raise ProtocolError(
+                f'{run.name} trained in {started_in} ({work_dir}), but this machine would continue it in '
+                f'{precision_reason}; a run is never continued in another precision: resume it on a machine '
+                f'that trains in {started_in}, or delete {work_dir} to train it here from iteration 0')
+    if state in ('new', 'started') or record is None:
         write_json_atomic(
             record_path,
             dict(
@@ -405,7 +421,8 @@ def execute_run(run: ProtocolRun, cfg: Config, log: Callable[[str], None] = prin
                 ratio=run.ratio,
                 seed=run.seed,
                 config=config_path.lstrip('/'),
-                fingerprint=fingerprint),
+                fingerprint=fingerprint,
+                precision=precision),
             indent=2)
         cfg.dump(osp.join(work_dir, 'protocol_config.py'))
     started = time.perf_counter()
@@ -451,6 +468,7 @@ def execute_run(run: ProtocolRun, cfg: Config, log: Callable[[str], None] = prin
         evaluated=run.method.evaluated,
         config=config_path.lstrip('/'),
         fingerprint=fingerprint,
+        precision=recorded_precision(work_dir, record) or precision,
         max_iters=cfg.train_cfg.max_iters,
         final=dict(checkpoint=final, iter=cfg.train_cfg.max_iters, test=final_metrics),
         best_val=dict(

@@ -2,7 +2,8 @@
 
 Numbers are test-scene IoUs of the final checkpoint (the protocol's result), with the best-on-validation
 checkpoint's beside them; mean and sample standard deviation over seeds per method and label ratio, and the
-paired per-seed differences to the baseline (same ratio, same seed: the same labeled images and init seed).
+paired per-seed differences to the baseline (same ratio, same seed: the same labeled images and init seed,
+and the same training precision: a bfloat16 run is never paired with a float32 one).
 """
 import math
 import os.path as osp
@@ -64,6 +65,8 @@ def summarize(results: List[dict], class_names: Sequence[str], baseline: str) ->
                 ratio=ratio,
                 seeds=seeds,
                 evaluated=runs[seeds[0]].get('evaluated'),
+                precision={str(seed): runs[seed].get('precision')
+                           for seed in seeds},
                 mIoU=_mean_std(list(per_seed.values())),
                 per_seed=per_seed,
                 best_val_mIoU=_mean_std([_metric(runs[seed], 'best_val', 'mIoU') for seed in seeds]),
@@ -73,13 +76,20 @@ def summarize(results: List[dict], class_names: Sequence[str], baseline: str) ->
                 })
             base = by_cell.get((baseline, ratio))
             if method != baseline and base:
-                differences = {}
+                differences, other_precision = {}, []
                 for seed in seeds:
                     ours, theirs = per_seed[str(seed)], _metric(base.get(seed) or {}, 'final', 'mIoU')
-                    if seed in base and ours is not None and theirs is not None:
-                        differences[str(seed)] = ours - theirs
+                    if seed not in base or ours is None or theirs is None:
+                        continue
+                    if runs[seed].get('precision') != base[seed].get('precision'):
+                        other_precision.append(seed)
+                        continue
+                    differences[str(seed)] = ours - theirs
                 cell['paired_difference'] = dict(
-                    baseline=baseline, per_seed=differences, **_mean_std(list(differences.values())))
+                    baseline=baseline,
+                    per_seed=differences,
+                    not_paired_other_precision=other_precision,
+                    **_mean_std(list(differences.values())))
             cells.append(cell)
     return dict(cells=cells, methods=methods, ratios=ratios, baseline=baseline)
 
@@ -99,10 +109,10 @@ def markdown_report(summary: Dict, class_names: Sequence[str], title: str, notes
         lines.append('')
     ratios = summary['ratios']
     cells = {(cell['method'], cell['ratio']): cell for cell in summary['cells']}
-    header = '| method | evaluated | ' + ' | '.join(f'{100 * r:g} % labels' for r in ratios) + ' |'
+    header = '| method | evaluated | precision | ' + ' | '.join(f'{100 * r:g} % labels' for r in ratios) + ' |'
     lines += [
         '## Test mIoU (%), final checkpoint, mean ± std over seeds', '', header,
-        '| :--- | :--- |' + ' ---: |' * len(ratios)
+        '| :--- | :--- | :--- |' + ' ---: |' * len(ratios)
     ]
     for method in summary['methods']:
         row = [
@@ -110,7 +120,11 @@ def markdown_report(summary: Dict, class_names: Sequence[str], title: str, notes
             (method, r) in cells else '-' for r in ratios
         ]
         evaluated = next((cells[(method, r)]['evaluated'] for r in ratios if (method, r) in cells), '-')
-        lines.append(f'| {method} | {evaluated} | ' + ' | '.join(row) + ' |')
+        precisions = sorted({
+            str(precision)
+            for r in ratios if (method, r) in cells for precision in cells[(method, r)]['precision'].values()
+        })
+        lines.append(f'| {method} | {evaluated} | {", ".join(precisions)} | ' + ' | '.join(row) + ' |')
     lines += [
         '', f'## Paired per-seed difference to {summary["baseline"]} (test mIoU, points)', '',
         '| method | ' + ' | '.join(f'{100 * r:g} %: mean ± std | per seed' for r in ratios) + ' |',
@@ -125,10 +139,9 @@ def markdown_report(summary: Dict, class_names: Sequence[str], title: str, notes
             if not difference:
                 row += ['-', '-']
                 continue
-            row += [
-                _pct(difference, signed=True),
-                ', '.join(f'{seed}: {100 * value:+.2f}' for seed, value in difference['per_seed'].items())
-            ]
+            per_seed = [f'{seed}: {100 * value:+.2f}' for seed, value in difference['per_seed'].items()]
+            per_seed += [f'{seed}: other precision' for seed in difference['not_paired_other_precision']]
+            row += [_pct(difference, signed=True), ', '.join(per_seed)]
         lines.append(f'| {method} | ' + ' | '.join(row) + ' |')
     lines += [
         '', '## Best-on-validation checkpoint, test mIoU (%)', '',
