@@ -9,7 +9,8 @@ import pytest
 import torch
 from mmdet3d.registry import MODELS
 
-from projects.SemiBEVSeg.semibevseg.analysis import loss_gradient_norms, mean_over_batches, trained_parameters
+from projects.SemiBEVSeg.semibevseg.analysis import (loss_gradient_norms, mean_over_batches, trained_parameters,
+                                                     unlabeled_gradient_under_autocast)
 from projects.SemiBEVSeg.semibevseg.analysis.loss_gradients import SUPERVISED_TOTAL, UNLABELED_TOTAL
 
 REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
@@ -85,3 +86,28 @@ def test_tool_refuses_zero_batches_and_names_a_missing_checkpoint() -> None:
                             text=True,
                             cwd=REPO_ROOT)
     assert result.returncode != 0 and "checkpoint file not found: 'nope.pth'" in result.stderr
+
+
+def test_bfloat16_rounds_away_an_unlabeled_gradient_far_below_the_supervised_one() -> None:
+    """The mechanism behind the protocol's float32: bfloat16 weight gradients keep a 8-bit mantissa."""
+    measured = {}
+    for weight in (1e-3, 1.0):
+        torch.manual_seed(0)
+        model = build(
+            seg_consistency_loss=dict(type='mmdet.MSELoss', loss_weight=weight),
+            feature_consistency_loss=dict(type='mmdet.MSELoss', loss_weight=weight / 10))
+        model.train()
+        measured[weight] = unlabeled_gradient_under_autocast(model, make_batch(), torch.bfloat16)
+    small, matched = measured[1e-3], measured[1.0]
+    assert small['ratio_to_supervised'] < 3e-3 and matched['ratio_to_supervised'] > 0.3
+    # ~1e-3 of the supervised gradient: most of it is lost; comparable to it: it arrives (bfloat16 forward noise).
+    assert small['relative_error'] > 0.5 and small['cosine'] < 0.8
+    assert matched['relative_error'] < 0.1 and matched['cosine'] > 0.99
+    assert all(p.grad is None for p in model.parameters())
+
+
+def test_the_autocast_measurement_needs_labeled_and_unlabeled_images() -> None:
+    model = build()
+    model.train()
+    with pytest.raises(ValueError, match='needs a batch with labeled and unlabeled images'):
+        unlabeled_gradient_under_autocast(model, make_batch(labeled=(True, True)), torch.bfloat16)

@@ -6,10 +6,14 @@ the L2 norm of its gradient with respect to the trained network's parameters (th
 Teacher), without an optimiser step. Prints one JSON document: per batch and averaged, each term's
 ``ratio_to_supervised`` (its gradient norm over that of the supervised loss). Runs in float32.
 
+With ``--autocast bfloat16`` it also measures, per batch, how much of the unlabeled terms' gradient survives
+a training backward pass under bfloat16 autocast (``autocast``: relative error and cosine of the contribution
+that arrives, against its float32 value); bfloat16 rounds every weight gradient to an 8-bit mantissa.
+
 Example (the protocol's Semi-BEVseg run at 10 %, seed 0, at iteration 800):
     python tools/analysis_tools/loss_gradients.py \
         configs/experiments/protocol/semibevseg_pon_r18-fpn_1xb2-protocol_semi-0.1-synthetic-3way.py \
-        --checkpoint results/protocol/semibevseg_0.1_seed0/iter_800.pth --batches 8
+        --checkpoint results/protocol/semibevseg_0.1_seed0/iter_800.pth --batches 8 --autocast bfloat16
 """
 import argparse
 from typing import List, Optional
@@ -23,6 +27,11 @@ def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument('--batches', type=int, default=4, help='training batches to average over (default: 4)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the dataloader and augmentations')
     parser.add_argument('--cfg-options', nargs='+', action=DictAction, help='key=value config overrides')
+    parser.add_argument(
+        '--autocast',
+        choices=['bfloat16', 'float16'],
+        help='also measure how much of the unlabeled gradient survives a backward pass under this autocast '
+        '(bfloat16 on the CPU: emulated, slowly, where it has no AMX / AVX512-BF16; float16: CUDA only)')
     parser.add_argument('--out', help='also write the JSON here')
     args = parser.parse_args(argv)
     if args.batches < 1:
@@ -36,18 +45,21 @@ def measure(args: argparse.Namespace) -> dict:
     from mmengine.runner import Runner
     from mmengine.runner.utils import set_random_seed
 
-    from projects.SemiBEVSeg.semibevseg.analysis import build_config_model, loss_gradient_norms, mean_over_batches
+    from projects.SemiBEVSeg.semibevseg.analysis import (build_config_model, loss_gradient_norms, mean_over_batches,
+                                                         unlabeled_gradient_under_autocast)
 
     set_random_seed(args.seed)
     cfg, model = build_config_model(args.config, args.checkpoint, cfg_options=args.cfg_options)
     model.train()
     loader_cfg = dict(cfg.train_dataloader, persistent_workers=False)
-    per_batch = []
+    per_batch, autocast = [], []
     for batch in Runner.build_dataloader(loader_cfg, seed=args.seed):
         per_batch.append(loss_gradient_norms(model, batch))
+        if args.autocast:
+            autocast.append(unlabeled_gradient_under_autocast(model, batch, getattr(torch, args.autocast)))
         if len(per_batch) == args.batches:
             break
-    return dict(
+    report = dict(
         config=args.config,
         checkpoint=args.checkpoint,
         seed=args.seed,
@@ -57,6 +69,13 @@ def measure(args: argparse.Namespace) -> dict:
         threads=torch.get_num_threads(),
         mean=mean_over_batches(per_batch),
         per_batch=per_batch)
+    if args.autocast:
+        report['autocast'] = dict(
+            dtype=args.autocast,
+            mean={key: sum(entry[key] for entry in autocast) / len(autocast)
+                  for key in autocast[0]},
+            per_batch=autocast)
+    return report
 
 
 def main(argv: Optional[List[str]] = None) -> None:
