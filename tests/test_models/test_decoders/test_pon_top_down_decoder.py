@@ -28,8 +28,11 @@ def test_smaller_decoder_keeps_the_architecture() -> None:
     assert all(p.grad is not None for p in decoder.parameters())
 
 
-def _bfloat16_gradient_errors(norm_cfg: dict) -> tuple:
-    """Relative gradient error per parameter of a bfloat16 channels-last decoder against float32 GroupNorm."""
+def _bfloat16_errors(norm_cfg: dict) -> tuple:
+    """Relative error of the output and of each parameter's gradient of a bfloat16 channels-last decoder.
+
+    Against the float32 decoder with torch's GroupNorm; errors are norms of the difference over the reference's.
+    """
     torch.manual_seed(0)
     decoder = PONTopDownDecoder(in_channels=16, channels=16, num_blocks=(2, 2), norm_cfg=norm_cfg)
     reference = PONTopDownDecoder(
@@ -41,11 +44,12 @@ def _bfloat16_gradient_errors(norm_cfg: dict) -> tuple:
         out = decoder(x.contiguous(memory_format=torch.channels_last))
     expected = reference(x)
     assert out.dtype == torch.bfloat16 and out.is_contiguous(memory_format=torch.channels_last)
-    torch.testing.assert_close(out.float(), expected, atol=0.1, rtol=0.05)
+    output_error = ((out.float() - expected).norm() / expected.norm()).item()
     out.float().square().mean().backward()
     expected.square().mean().backward()
-    return tuple(((parameter.grad - reference_parameter.grad).norm() / reference_parameter.grad.norm()).item()
-                 for parameter, reference_parameter in zip(decoder.parameters(), reference.parameters()))
+    return output_error, tuple(
+        ((parameter.grad - reference_parameter.grad).norm() / reference_parameter.grad.norm()).item()
+        for parameter, reference_parameter in zip(decoder.parameters(), reference.parameters()))
 
 
 @pytest.mark.usefixtures('fused_group_norm_kernel')
@@ -63,10 +67,13 @@ def test_bfloat16_decoder_with_fused_norms_is_as_accurate_as_torch_kernels(monke
     with monkeypatch.context() as patch:
         patch.setattr(FusedChannelsLastGroupNorm, 'apply', lambda *args: fused_calls.append(
             (args[5] is not None, args[6])) or apply(*args))
-        fused_errors = _bfloat16_gradient_errors(norm_cfg)
+        fused_output_error, fused_errors = _bfloat16_errors(norm_cfg)
     # 4 blocks x 3 norms with their ReLU (the last one with the identity added); the 2 shortcut norms plain.
     assert sorted(fused_calls) == [(False, False)] * 2 + [(False, True)] * 8 + [(True, True)] * 4
     monkeypatch.setattr(group_norm_module, 'fused_group_norm_available', lambda: False)
-    torch_errors = _bfloat16_gradient_errors(norm_cfg)
+    torch_output_error, torch_errors = _bfloat16_errors(norm_cfg)
+    # Compared with torch's own bfloat16 kernels on the same CPU, whose rounding differs by CPU (AMX, emulated).
+    assert fused_output_error < 1.25 * torch_output_error + 0.002, (fused_output_error, torch_output_error)
+    assert fused_output_error < 0.02, fused_output_error
     for index, (fused_error, torch_error) in enumerate(zip(fused_errors, torch_errors)):
         assert fused_error < 1.25 * torch_error + 0.02, (index, fused_error, torch_error)
