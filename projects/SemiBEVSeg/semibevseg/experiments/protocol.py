@@ -413,17 +413,16 @@ def execute_run(run: ProtocolRun, cfg: Config, log: Callable[[str], None] = prin
                 f'{precision_reason}; a run is never continued in another precision: resume it on a machine '
                 f'that trains in {started_in}, or delete {work_dir} to train it here from iteration 0')
     if state in ('new', 'started') or record is None:
-        write_json_atomic(
-            record_path,
-            dict(
-                run=run.name,
-                method=run.method.name,
-                ratio=run.ratio,
-                seed=run.seed,
-                config=config_path.lstrip('/'),
-                fingerprint=fingerprint,
-                precision=precision),
-            indent=2)
+        # A run that restarts from iteration 0 is recorded afresh, in the precision it now trains in.
+        record = dict(
+            run=run.name,
+            method=run.method.name,
+            ratio=run.ratio,
+            seed=run.seed,
+            config=config_path.lstrip('/'),
+            fingerprint=fingerprint,
+            precision=precision)
+        write_json_atomic(record_path, record, indent=2)
         cfg.dump(osp.join(work_dir, 'protocol_config.py'))
     started = time.perf_counter()
     if state == 'trained':
