@@ -49,9 +49,8 @@ def test_methods_differ_only_in_their_delta(ratio: float) -> None:
         segmentor = _segmentor(cfg)
         for part in ('backbone', 'neck', 'view_transformer', 'decoder', 'head'):
             assert segmentor[part] == reference.model[part], (name, part)
-        # The parity run differs from sup-only in its precision only.
-        precision = dict(dtype='float32') if name == 'sup-only-float32' else {}
-        assert cfg.optim_wrapper == dict(reference.optim_wrapper, **precision), name
+        # float32 on every machine (the CPU configs' 'auto' would give bfloat16 on AMX machines only).
+        assert cfg.optim_wrapper == reference.optim_wrapper and cfg.optim_wrapper.dtype == 'float32', name
         if cfg.model.type == 'SemiBEVSegmentor':
             assert cfg.model.semi_test_cfg.predict_on == 'teacher', name  # Mean Teachers are tested on the teacher
             assert cfg.default_hooks.checkpoint.save_best == 'teacher/mIoU', name

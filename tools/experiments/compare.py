@@ -28,8 +28,8 @@ import time
 from typing import List, Sequence
 
 from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS,
-                                                        PROTOCOL_METHODS, RESULT_FILE, ProtocolError, RunOverrides,
-                                                        build_grid, check_world, config_fingerprint, execute_run,
+                                                        RESULT_FILE, ProtocolError, RunOverrides, build_grid,
+                                                        check_world, config_fingerprint, execute_run,
                                                         recorded_precision, run_config, run_state, training_precision,
                                                         write_protocol_outputs)
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
@@ -49,8 +49,7 @@ def parse_args(argv: Sequence[str] = None) -> argparse.Namespace:
         nargs='*',
         default=list(DEFAULT_METHODS),
         help=f'methods of the grid, the baseline {BASELINE_METHOD!r} among them for the paired '
-        f'differences (default: {" ".join(DEFAULT_METHODS)}; also: '
-        f'{" ".join(sorted(set(PROTOCOL_METHODS) - set(DEFAULT_METHODS)))})')
+        f'differences (default: {" ".join(DEFAULT_METHODS)})')
     parser.add_argument(
         '--ratios',
         nargs='*',

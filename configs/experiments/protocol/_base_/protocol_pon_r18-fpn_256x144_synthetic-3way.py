@@ -40,6 +40,13 @@
 #   then 10.0, 10.5, 12.3 after the step: still climbing by 1.8 in its last 200 iterations.
 # - now 3,200 (lr step 2,400, validation every 400): 14.8 epochs of the 432 labeled images at 10 %, ~35 min
 #   per sup-only and ~80 min per semi run; the 10 % grid of one seed (5 methods) is ~5 h.
+# Precision: float32 on every machine, not the CPU configs' 'auto' (bfloat16 where the CPU has AMX / AVX512-BF16).
+# (1) With the paper's weights the unlabeled gradient is 5e-4 to 2e-3 of the supervised one, below the rounding
+# of a bfloat16 weight gradient (8-bit mantissa), which loses most of it (docs/results.md, "bfloat16 and the
+# consistency gradient"). (2) 'auto' resolves per machine, and a grid must not depend on the CPU it lands on.
+# float32 costs 1.6x (sup) and 2.4x (semi) per iteration on an AMX machine.
+protocol_optim_wrapper = dict(dtype='float32')
+
 protocol_data_root = 'data/synthetic-3way/'
 protocol_input_size = (256, 144)  # (W, H)
 protocol_reference_focal_length = 201.6

@@ -34,6 +34,7 @@ test_dataloader = _base_.protocol_test_dataloader
 
 model = dict(segmentor=dict(view_transformer=dict(reference_focal_length=_base_.protocol_reference_focal_length)))
 
+optim_wrapper = _base_.protocol_optim_wrapper
 param_scheduler = _base_.protocol_param_scheduler
 train_cfg = _base_.protocol_train_cfg
 default_hooks = dict(checkpoint=dict(_base_.protocol_checkpoint, save_best='teacher/mIoU'))

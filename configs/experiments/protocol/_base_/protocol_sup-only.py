@@ -19,6 +19,7 @@ train_dataloader = dict(
 val_dataloader = _base_.protocol_val_dataloader
 test_dataloader = _base_.protocol_test_dataloader
 
+optim_wrapper = _base_.protocol_optim_wrapper
 param_scheduler = _base_.protocol_param_scheduler
 train_cfg = dict(_base_.protocol_train_cfg, type='IterBasedTrainLoop')
 default_hooks = dict(checkpoint=dict(_base_.protocol_checkpoint, save_best='mIoU'))

@@ -58,7 +58,6 @@ class ProtocolMethod:
         description: One line for the report.
         evaluated: Which network the numbers are of (``'network'`` or ``'teacher'``).
         val_metric: The validation key that selects the best checkpoint and draws the curve.
-        in_default_grid: Run without ``--methods`` (checks such as the float32 parity run are asked for).
     """
 
     name: str
@@ -66,7 +65,6 @@ class ProtocolMethod:
     description: str
     evaluated: str = 'network'
     val_metric: str = 'mIoU'
-    in_default_grid: bool = True
 
     def config_path(self, ratio: float, config_root: str) -> str:
         """The method's config for ``ratio`` under the repository root ``config_root``."""
@@ -89,14 +87,9 @@ PROTOCOL_METHODS: Dict[str, ProtocolMethod] = {
             'semibevseg-normalised', 'semibevseg-normalised_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
             'Semi-BEVseg, consistency weights matched to the supervised gradient (beyond the paper)', 'teacher',
             'teacher/mIoU'),
-        ProtocolMethod(
-            'sup-only-float32',
-            'sup-only-float32_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
-            'sup-only in float32 (accuracy parity of the bfloat16 default)',
-            in_default_grid=False),
     )
 }
-DEFAULT_METHODS = [name for name, method in PROTOCOL_METHODS.items() if method.in_default_grid]
+DEFAULT_METHODS = list(PROTOCOL_METHODS)
 
 
 class ProtocolError(ValueError):
