@@ -25,12 +25,13 @@
 # goes: the BEV side (dense transformers, top-down decoder at 98 x 100 and 196 x 200) has a fixed size, so a
 # smaller input saves ~17 %, not the 3.3x of its pixel count. From the issue's free-core 0.8 s per 400 x 300
 # step that gives ~0.66 s (sup) and ~1.5 s (semi) per iteration in float32 (measured so, before the bf16
-# work landed), and about half that with bf16 autocast + channels_last, which the protocol inherits from the
-# CPU configs (their optim_wrapper: MixedPrecisionOptimWrapper, dtype auto; the speed target is <= 0.5x).
+# work landed), and about half that with bf16 autocast + channels_last on an AMX machine (the CPU configs'
+# dtype 'auto'; the protocol pins float32 since session 9, see "Precision" below).
 # Schedule: sup-only at 400 x 300 on all 720 images of the default world flattened at ~1,500 iterations,
 # about 4 epochs of its labeled set (README). Measured with bf16 on free cores: ~0.6 s per sup-only and ~1.4 s
 # per semi iteration before the fused kernels (the first grid, commit 6373a95); after them and fused Adam
-# (session 8, benchmarks/quickstart_iteration_times.py) 0.35 s and 0.71 s, float32 0.57 s and 1.68 s.
+# (session 8, benchmarks/quickstart_iteration_times.py) 0.35 s and 0.71 s, float32 0.57 s and 1.68 s; float32 on
+# the AVX2 AMD EPYC of session 9: 0.81 s and 2.49 s (docs/benchmarks/2026-12-18/).
 # Check the first run's seconds_per_iter in results.json before planning the rest; if
 # sup-only's validation curve is still climbing at the end, raise protocol_max_iters here (every method
 # follows). History, decided on validation curves only (test numbers of superseded runs are kept in
