@@ -38,9 +38,7 @@ def _split_terms(model: nn.Module, losses: Dict[str, torch.Tensor]) -> Dict[str,
 
 
 def _gradient_norm(value: torch.Tensor, parameters: Sequence[nn.Parameter]) -> float:
-    gradients = torch.autograd.grad(value, parameters, retain_graph=True, allow_unused=True)
-    squares = [gradient.float().pow(2).sum() for gradient in gradients if gradient is not None]
-    return float(torch.stack(squares).sum().sqrt()) if squares else 0.0
+    return float(_gradients(value, parameters).norm())
 
 
 def loss_gradient_norms(model: nn.Module, batch: dict) -> Dict[str, Dict[str, float]]:
