@@ -172,3 +172,39 @@ def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, t
     # Another schedule in the same work dir is refused, not mixed with this run.
     message = _error([arg if arg != '4' else '6' for arg in argv])
     assert 'holds a run of another config' in message
+
+
+def test_started_run_of_another_precision_restarts_recorded_in_this_one(three_way_world: str, tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch,
+                                                                        capsys) -> None:
+    from mmengine.runner import IterBasedTrainLoop
+
+    from projects.SemiBEVSeg.semibevseg.engine.mixed_precision_optim_wrapper import cpu_bfloat16_support
+    work_dir = str(tmp_path / 'protocol')
+    argv = [
+        '--methods', 'sup-only', '--ratios', '0.05', '--seeds', '0', '--data-root', three_way_world, '--work-dir',
+        work_dir, *SMOKE
+    ]
+    record_path = osp.join(work_dir, 'sup-only_0.05_seed0', RUN_RECORD)
+
+    def stopped_before_first_iteration(loop, data_batch) -> None:
+        raise KeyboardInterrupt('stopped before iteration 1')
+
+    # A run stopped before its first checkpoint, on a machine of the other precision: its record says so.
+    monkeypatch.setattr(IterBasedTrainLoop, 'run_iter', stopped_before_first_iteration)
+    with pytest.raises(KeyboardInterrupt):
+        compare.main(argv)
+    here = 'bfloat16' if cpu_bfloat16_support()[0] else 'float32'
+    other = 'float32' if here == 'bfloat16' else 'bfloat16'
+    with open(record_path) as stream:
+        record = json.load(stream)
+    with open(record_path, 'w') as stream:
+        json.dump(dict(record, precision=other), stream)
+
+    # Nothing of it can be continued, so it trains from iteration 0 here, recorded in this machine's precision.
+    capsys.readouterr()
+    with pytest.raises(KeyboardInterrupt):
+        compare.main(argv)
+    assert 'stopped before its first checkpoint: training from iteration 0' in capsys.readouterr().out
+    with open(record_path) as stream:
+        assert json.load(stream) == dict(record, precision=here)
