@@ -1,6 +1,12 @@
-"""docs/results.md: every config it names exists, and every paper number it quotes is marked as the paper's."""
+"""docs/results.md: every config it names exists, every paper number it quotes is marked as the paper's, and
+its protocol table is the committed protocol results'."""
+import json
 import re
 from pathlib import Path
+
+from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS,
+                                                        PROTOCOL_METHODS, paper_ablation_table, summarize)
+from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 RESULTS = REPO_ROOT / 'docs' / 'results.md'
@@ -32,3 +38,21 @@ def test_paper_tables_are_filled_and_marked() -> None:
     assert len(paper_rows) >= 6 + 24 + 2 + 6 + 3 + 5 + 3
     assert '| 10 % | Semi-BEVseg (paper) | 20.1 | 60.8 |' in text
     assert '| x |  |  | x |' in text and '17.5 / 19.2 / 21.1 / 22.8 (paper)' in text
+
+
+def test_protocol_table_is_the_committed_results() -> None:
+    text = RESULTS.read_text()
+    block = re.search(r'<!-- protocol-table:[^>]*-->\n(.*?)<!-- /protocol-table -->', text, re.S)
+    assert block, 'docs/results.md has no <!-- protocol-table --> block'
+    with open(REPO_ROOT / 'results' / 'protocol' / 'results.json') as stream:
+        runs = json.load(stream)['runs']
+    summary = summarize(runs, BEV_CLASSES, BASELINE_METHOD)
+    expected = [
+        line
+        for line in paper_ablation_table(summary, [PROTOCOL_METHODS[name] for name in DEFAULT_METHODS], DEFAULT_RATIOS)
+        if line.startswith('|')
+    ]
+    assert block.group(1).splitlines() == expected, (
+        'the protocol table of docs/results.md is not that of results/protocol/results.json: paste the table of '
+        "paper_ablation_table over its runs (the one in results/protocol/results.md after "
+        '`python tools/experiments/compare.py --work-dir results/protocol --report-only --ratios 0.05 0.1`)')

@@ -3,7 +3,8 @@ from typing import Optional
 
 import pytest
 
-from projects.SemiBEVSeg.semibevseg.experiments.protocol_report import markdown_report, summarize
+from projects.SemiBEVSeg.semibevseg.experiments import PROTOCOL_METHODS, ProtocolMethod
+from projects.SemiBEVSeg.semibevseg.experiments.protocol_report import markdown_report, paper_ablation_table, summarize
 
 CLASSES = ('drivable_area', 'car')
 
@@ -53,3 +54,37 @@ def test_runs_of_another_precision_are_never_paired_and_the_table_says_so() -> N
     table = markdown_report(summary, CLASSES, 'protocol')
     assert '| semibevseg | network | bfloat16, float32 |' in table
     assert '0: +3.00, 1: other precision' in table
+
+
+def test_methods_stand_beside_the_paper_row_of_their_components() -> None:
+    results = [
+        _result('sup-only', 0, 0.18, 'float32'),
+        _result('sup-only', 1, 0.20, 'float32'),
+        _result('sup-only-cr', 0, 0.17, 'float32'),
+        _result('semibevseg', 0, 0.21, 'float32'),
+        _result('semibevseg-normalised', 0, 0.19, 'float32')
+    ]
+    summary = summarize(results, CLASSES, 'sup-only')
+    lines = paper_ablation_table(summary, list(PROTOCOL_METHODS.values()), [0.05, 0.1])
+    rows = {line.split('|')[5].strip(): line for line in lines if line.startswith('| x |')}
+    assert list(rows) == list(PROTOCOL_METHODS)
+    # The paper's sup-only row (14.8 / 17.3), then its number and difference for every other row it has.
+    assert rows[
+        'sup-only'] == '| x |  |  |  | sup-only | 14.8 (paper) | - | - | 17.3 (paper) | 19.00 ± 1.41 (n=2) | - |'
+    assert rows['sup-only-cr'] == ('| x |  |  | x | sup-only-cr | 17.5, +2.7 (paper) | - | - | 19.2, +1.9 (paper) '
+                                   '| 17.00 (n=1) | -1.00 (n=1) |')
+    assert rows['mean-teacher'] == ('| x | x |  |  | mean-teacher | 15.4, +0.6 (paper) | - | - | 17.8, +0.5 (paper) '
+                                    '| - | - |')
+    assert rows['semibevseg'].startswith(
+        '| x | x | x | x | semibevseg | 18.1, +3.3 (paper) | - | - | 20.1, +2.8 (paper) '
+        '| 21.00 (n=1) | +3.00 (n=1) |')
+    # A method beyond the paper shares the method's components but never the paper's numbers.
+    assert rows['semibevseg-normalised'] == ('| x | x | x | x | semibevseg-normalised | beyond the paper | - | - | '
+                                             'beyond the paper | 19.00 (n=1) | +1.00 (n=1) |')
+    table = markdown_report(summary, CLASSES, 'protocol', paper_table=lines)
+    assert table.index("Beside the paper's component ablation") > table.index('Paired per-seed difference')
+
+
+def test_a_method_with_an_unknown_component_is_refused_naming_it() -> None:
+    with pytest.raises(ValueError, match=r"method 'typo': unknown components \['L_cs'\]"):
+        ProtocolMethod(name='typo', config='typo.py', description='', components=('L_sup', 'L_cs'))

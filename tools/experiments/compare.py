@@ -28,8 +28,8 @@ import time
 from typing import List, Sequence
 
 from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS,
-                                                        RESULT_FILE, ProtocolError, RunOverrides, build_grid,
-                                                        check_world, config_fingerprint, execute_run,
+                                                        PROTOCOL_METHODS, RESULT_FILE, ProtocolError, RunOverrides,
+                                                        build_grid, check_world, config_fingerprint, execute_run,
                                                         recorded_precision, run_config, run_state, training_precision,
                                                         write_protocol_outputs)
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
@@ -170,7 +170,8 @@ def write_report(results: List[dict], work_dir: str, protocol: dict) -> dict:
     title = (f'Semi-BEVseg protocol: {", ".join(protocol["methods"])} at '
              f'{", ".join(f"{100 * r:g} %" for r in protocol["ratios"])} labels, seeds '
              f'{" ".join(map(str, protocol["seeds"]))}')
-    return write_protocol_outputs(results, work_dir, BEV_CLASSES, BASELINE_METHOD, protocol, title)
+    methods = [PROTOCOL_METHODS[name] for name in protocol['methods']]
+    return write_protocol_outputs(results, work_dir, BEV_CLASSES, BASELINE_METHOD, protocol, title, methods)
 
 
 if __name__ == '__main__':

@@ -3,7 +3,8 @@ from .config_derivation import evenly_spaced_subset, replace_data_roots, scale_e
 from .protocol import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS, PROTOCOL_METHODS, RESULT_FILE,
                        RUN_RECORD, ProtocolError, ProtocolMethod, ProtocolRun, RunOverrides, build_grid, check_world,
                        config_fingerprint, execute_run, run_config, run_state)
-from .protocol_report import markdown_report, plot_protocol_curves, summarize, write_protocol_outputs
+from .protocol_report import (markdown_report, paper_ablation_table, plot_protocol_curves, summarize,
+                              write_protocol_outputs)
 from .run_precision import recorded_precision, training_precision
 from .training_curves import (format_summary, load_scalars, logged_keys, miou_keys, plot_curves, plot_keys,
                               scalar_files, supervised_loss, train_time_summary, unlabeled_loss_keys)
@@ -12,8 +13,8 @@ __all__ = [
     'evenly_spaced_subset', 'replace_data_roots', 'scale_ema_horizon', 'shorten_schedule', 'BASELINE_METHOD',
     'DEFAULT_METHODS', 'DEFAULT_RATIOS', 'DEFAULT_SEEDS', 'PROTOCOL_METHODS', 'RESULT_FILE', 'RUN_RECORD',
     'ProtocolError', 'ProtocolMethod', 'ProtocolRun', 'RunOverrides', 'build_grid', 'check_world', 'config_fingerprint',
-    'execute_run', 'run_config', 'run_state', 'markdown_report', 'plot_protocol_curves', 'summarize',
-    'write_protocol_outputs', 'recorded_precision', 'training_precision', 'format_summary', 'load_scalars',
+    'execute_run', 'run_config', 'run_state', 'markdown_report', 'paper_ablation_table', 'plot_protocol_curves',
+    'summarize', 'write_protocol_outputs', 'recorded_precision', 'training_precision', 'format_summary', 'load_scalars',
     'logged_keys', 'miou_keys', 'plot_curves', 'plot_keys', 'scalar_files', 'supervised_loss', 'train_time_summary',
     'unlabeled_loss_keys'
 ]

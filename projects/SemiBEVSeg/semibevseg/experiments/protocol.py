@@ -26,7 +26,7 @@ import os.path as osp
 import re
 import time
 from dataclasses import dataclass
-from typing import Callable, Dict, List, Optional, Sequence
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from mmengine.config import Config
 
@@ -35,6 +35,7 @@ from ..datasets.info_files import load_info_file
 from ..engine.config_loading import load_config, runner_config_keys
 from ..fileio import write_json_atomic
 from .config_derivation import evenly_spaced_subset, replace_data_roots, shorten_schedule
+from .paper_reference import COMPONENTS
 from .run_precision import recorded_precision, training_precision
 from .training_curves import load_scalars, supervised_loss
 
@@ -58,6 +59,9 @@ class ProtocolMethod:
         description: One line for the report.
         evaluated: Which network the numbers are of (``'network'`` or ``'teacher'``).
         val_metric: The validation key that selects the best checkpoint and draws the curve.
+        components: What it trains with, of ``paper_reference.COMPONENTS`` (L_sup, L_sc, L_fc, CR).
+        in_paper: Whether the paper's component ablation has it (its row: ``components``); ``False`` for a
+            method beyond the paper that shares a row's components.
     """
 
     name: str
@@ -65,6 +69,13 @@ class ProtocolMethod:
     description: str
     evaluated: str = 'network'
     val_metric: str = 'mIoU'
+    components: Tuple[str, ...] = ('L_sup', )
+    in_paper: bool = True
+
+    def __post_init__(self) -> None:
+        unknown = [component for component in self.components if component not in COMPONENTS]
+        if unknown:
+            raise ValueError(f'method {self.name!r}: unknown components {unknown}; known: {list(COMPONENTS)}')
 
     def config_path(self, ratio: float, config_root: str) -> str:
         """The method's config for ``ratio`` under the repository root ``config_root``."""
@@ -75,18 +86,37 @@ class ProtocolMethod:
 PROTOCOL_METHODS: Dict[str, ProtocolMethod] = {
     method.name: method
     for method in (
-        ProtocolMethod('sup-only', 'sup-only_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
-                       'PON on the labeled subset only'),
-        ProtocolMethod('sup-only-cr', 'sup-only-cr_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
-                       'sup-only + conjoint rotation on the labeled images'),
-        ProtocolMethod('mean-teacher', 'mean-teacher_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
-                       'Mean Teacher: L_sc under the flip, no L_fc, no CR', 'teacher', 'teacher/mIoU'),
-        ProtocolMethod('semibevseg', 'semibevseg_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
-                       'Semi-BEVseg: L_sc + L_fc under the flip + conjoint rotation', 'teacher', 'teacher/mIoU'),
         ProtocolMethod(
-            'semibevseg-normalised', 'semibevseg-normalised_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
-            'Semi-BEVseg, consistency weights matched to the supervised gradient (beyond the paper)', 'teacher',
-            'teacher/mIoU'),
+            name='sup-only',
+            config='sup-only_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
+            description='PON on the labeled subset only'),
+        ProtocolMethod(
+            name='sup-only-cr',
+            config='sup-only-cr_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
+            description='sup-only + conjoint rotation on the labeled images',
+            components=('L_sup', 'CR')),
+        ProtocolMethod(
+            name='mean-teacher',
+            config='mean-teacher_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
+            description='Mean Teacher: L_sc under the flip, no L_fc, no CR',
+            evaluated='teacher',
+            val_metric='teacher/mIoU',
+            components=('L_sup', 'L_sc')),
+        ProtocolMethod(
+            name='semibevseg',
+            config='semibevseg_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
+            description='Semi-BEVseg: L_sc + L_fc under the flip + conjoint rotation',
+            evaluated='teacher',
+            val_metric='teacher/mIoU',
+            components=('L_sup', 'L_sc', 'L_fc', 'CR')),
+        ProtocolMethod(
+            name='semibevseg-normalised',
+            config='semibevseg-normalised_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
+            description='Semi-BEVseg, consistency weights matched to the supervised gradient (beyond the paper)',
+            evaluated='teacher',
+            val_metric='teacher/mIoU',
+            components=('L_sup', 'L_sc', 'L_fc', 'CR'),
+            in_paper=False),
     )
 }
 DEFAULT_METHODS = list(PROTOCOL_METHODS)

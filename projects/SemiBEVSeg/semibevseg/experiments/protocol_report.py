@@ -17,6 +17,8 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from ..datasets.converters import label_ratio_name  # noqa: E402
 from ..fileio import write_figure_atomic, write_json_atomic, write_text_atomic  # noqa: E402
+from .paper_reference import COMPONENTS, PAPER_COMPONENT_ABLATION  # noqa: E402
+from .protocol import ProtocolMethod  # noqa: E402
 
 
 def _mean_std(values: Sequence[Optional[float]]) -> Dict[str, Optional[float]]:
@@ -101,8 +103,61 @@ def _pct(stats: Dict[str, Optional[float]], signed: bool = False) -> str:
     return mean if stats.get('n', 0) < 2 else f'{mean} ± {100 * stats["std"]:.2f}'
 
 
-def markdown_report(summary: Dict, class_names: Sequence[str], title: str, notes: Sequence[str] = ()) -> str:
-    """The Markdown tables: mIoU per method and ratio, paired differences, per-class IoU per ratio."""
+def _pct_with_n(stats: Optional[Dict[str, Optional[float]]], signed: bool = False) -> str:
+    if not stats or not stats.get('n'):
+        return '-'
+    return f'{_pct(stats, signed)} (n={stats["n"]})'
+
+
+def paper_ablation_table(summary: Dict, methods: Sequence[ProtocolMethod], ratios: Sequence[float]) -> List[str]:
+    """Markdown lines: every method beside the row of the paper's component ablation with its components.
+
+    Per label ratio: the paper's mIoU with its difference to the paper's sup-only row (marked "(paper)"),
+    this protocol's test mIoU (mean ± std over seeds, n) and its paired difference to the baseline. Methods
+    without a result yet keep their row ('-'); a method beyond the paper gets no paper number.
+
+    Args:
+        summary: ``summarize``'s output.
+        methods: The grid's methods, in the table's order.
+        ratios: Label ratios, one group of columns each.
+    """
+    cells = {(cell['method'], cell['ratio']): cell for cell in summary['cells']}
+    baseline = summary['baseline']
+    paper_baseline = PAPER_COMPONENT_ABLATION[('L_sup', )]
+    lines = [
+        "## Beside the paper's component ablation (mIoU, %)", '',
+        "The paper: nuScenes, PON ResNet-50, its validation split; here: this protocol's world and configs, test "
+        f'scenes, final checkpoint. Levels differ by construction: compare the differences to {baseline}.', '',
+        '| ' + ' | '.join(COMPONENTS) + ' | method | ' +
+        ' | '.join(f'{100 * r:g} % (paper) | {100 * r:g} % here | here - {baseline}, paired' for r in ratios) + ' |',
+        '|' + ' :---: |' * len(COMPONENTS) + ' :--- |' + ' ---: | ---: | ---: |' * len(ratios)
+    ]
+    for method in methods:
+        row = ['x' if component in method.components else '' for component in COMPONENTS] + [method.name]
+        paper = PAPER_COMPONENT_ABLATION.get(tuple(c for c in COMPONENTS if c in method.components))
+        paper = paper if method.in_paper else None
+        for ratio in ratios:
+            cell = cells.get((method.name, ratio)) or {}
+            if paper and ratio in paper:
+                difference = paper[ratio] - paper_baseline[ratio]
+                row.append(f'{paper[ratio]:.1f}' + (f', {difference:+.1f}' if method.name != baseline else '') +
+                           ' (paper)')
+            else:
+                row.append('beyond the paper' if not method.in_paper else '-')
+            row += [_pct_with_n(cell.get('mIoU')), _pct_with_n(cell.get('paired_difference'), signed=True)]
+        lines.append('| ' + ' | '.join(row) + ' |')
+    return lines
+
+
+def markdown_report(summary: Dict,
+                    class_names: Sequence[str],
+                    title: str,
+                    notes: Sequence[str] = (),
+                    paper_table: Sequence[str] = ()) -> str:
+    """The Markdown tables: mIoU per method and ratio, paired differences, per-class IoU per ratio.
+
+    ``paper_table`` (``paper_ablation_table``'s lines), when given, follows the paired differences.
+    """
     lines = [f'# {title}', '']
     lines.extend(notes)
     if notes:
@@ -143,6 +198,8 @@ def markdown_report(summary: Dict, class_names: Sequence[str], title: str, notes
             per_seed += [f'{seed}: other precision' for seed in difference['not_paired_other_precision']]
             row += [_pct(difference, signed=True), ', '.join(per_seed)]
         lines.append(f'| {method} | ' + ' | '.join(row) + ' |')
+    if paper_table:
+        lines += [''] + list(paper_table)
     lines += [
         '', '## Best-on-validation checkpoint, test mIoU (%)', '',
         '| method | ' + ' | '.join(f'{100 * r:g} %' for r in ratios) + ' |', '| :--- |' + ' ---: |' * len(ratios)
@@ -199,8 +256,13 @@ def plot_protocol_curves(results: List[dict], out_dir: str) -> List[str]:
     return paths
 
 
-def write_protocol_outputs(results: List[dict], out_dir: str, class_names: Sequence[str], baseline: str, protocol: Dict,
-                           title: str) -> Dict[str, object]:
+def write_protocol_outputs(results: List[dict],
+                           out_dir: str,
+                           class_names: Sequence[str],
+                           baseline: str,
+                           protocol: Dict,
+                           title: str,
+                           methods: Sequence[ProtocolMethod] = ()) -> Dict[str, object]:
     """Write ``results.json`` (every run + the summary), ``results.md`` and the curves into ``out_dir``.
 
     Args:
@@ -210,6 +272,8 @@ def write_protocol_outputs(results: List[dict], out_dir: str, class_names: Seque
         baseline: Method of the paired differences.
         protocol: What was run (methods, ratios, seeds, data root, overrides, command), stored as is.
         title: Markdown title.
+        methods: The grid's methods: with them, the report puts them beside the paper's component ablation
+            at ``protocol['ratios']``.
 
     Returns:
         Paths written: ``json``, ``markdown``, ``plots``.
@@ -222,5 +286,6 @@ def write_protocol_outputs(results: List[dict], out_dir: str, class_names: Seque
     json_path, md_path = osp.join(out_dir, 'results.json'), osp.join(out_dir, 'results.md')
     plots = plot_protocol_curves(results, out_dir)
     write_json_atomic(json_path, dict(protocol=protocol, summary=summary, runs=results), indent=2)
-    write_text_atomic(md_path, markdown_report(summary, class_names, title, notes))
+    paper_table = paper_ablation_table(summary, methods, protocol['ratios']) if methods else ()
+    write_text_atomic(md_path, markdown_report(summary, class_names, title, notes, paper_table))
     return dict(json=json_path, markdown=md_path, plots=plots)
