@@ -83,6 +83,9 @@ class ProtocolMethod:
 
 
 # The grid's methods, name -> config; a method is one entry here plus its configs (one per label ratio).
+# The Mean-Teacher methods are evaluated, and their best checkpoint selected, on the teacher.
+_ON_THE_TEACHER = dict(evaluated='teacher', val_metric='teacher/mIoU')
+
 PROTOCOL_METHODS: Dict[str, ProtocolMethod] = {
     method.name: method
     for method in (
@@ -99,22 +102,19 @@ PROTOCOL_METHODS: Dict[str, ProtocolMethod] = {
             name='mean-teacher',
             config='mean-teacher_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
             description='Mean Teacher: L_sc under the flip, no L_fc, no CR',
-            evaluated='teacher',
-            val_metric='teacher/mIoU',
+            **_ON_THE_TEACHER,
             components=('L_sup', 'L_sc')),
         ProtocolMethod(
             name='semibevseg',
             config='semibevseg_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
             description='Semi-BEVseg: L_sc + L_fc under the flip + conjoint rotation',
-            evaluated='teacher',
-            val_metric='teacher/mIoU',
+            **_ON_THE_TEACHER,
             components=('L_sup', 'L_sc', 'L_fc', 'CR')),
         ProtocolMethod(
             name='semibevseg-normalised',
             config='semibevseg-normalised_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
             description='Semi-BEVseg, consistency weights matched to the supervised gradient (beyond the paper)',
-            evaluated='teacher',
-            val_metric='teacher/mIoU',
+            **_ON_THE_TEACHER,
             components=('L_sup', 'L_sc', 'L_fc', 'CR'),
             in_paper=False),
     )
