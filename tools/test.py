@@ -21,7 +21,8 @@ from mmengine.config import Config, ConfigDict
 from mmengine.registry import RUNNERS
 from mmengine.runner import Runner
 
-from projects.SemiBEVSeg.semibevseg.engine import add_launch_arguments, load_tool_config
+from projects.SemiBEVSeg.semibevseg.engine import (add_launch_arguments, distributed_process_group_closed_at_exit,
+                                                   load_tool_config)
 from projects.SemiBEVSeg.semibevseg.evaluation.metrics.dump_bev_seg_predictions import PICKLE_SUFFIXES
 from projects.SemiBEVSeg.semibevseg.fileio import write_json_atomic
 from projects.SemiBEVSeg.semibevseg.visualization import ensure_writable_dir
@@ -111,4 +112,5 @@ def main(argv=None) -> None:
 
 
 if __name__ == '__main__':
-    main()
+    with distributed_process_group_closed_at_exit():
+        main()

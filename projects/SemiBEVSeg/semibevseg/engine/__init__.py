@@ -7,7 +7,7 @@ from .checkpoint_safety import checkpoint_safe_globals, history_buffer_getattr, 
 from .config_loading import load_config
 from .data_loader_fault_hook import DataLoaderFaultHook, bev_datasets, describe_dead_workers
 from .ema_warmup_mean_teacher_hook import EMAWarmupMeanTeacherHook
-from .launch import add_launch_arguments, configure_launch, load_tool_config
+from .launch import add_launch_arguments, configure_launch, distributed_process_group_closed_at_exit, load_tool_config
 from .mixed_precision_optim_wrapper import (PRECISIONS, MixedPrecisionOptimWrapper, cpu_bfloat16_support,
                                             resolve_precision)
 from .non_finite_loss_guard import NON_FINITE_POLICIES, NonFiniteLossError, NonFiniteLossGuardMixin, non_finite_terms
@@ -21,6 +21,6 @@ __all__ = [
     'TrainingPreempted', 'CheckpointCompatibilityHook', 'EMAWarmupMeanTeacherHook', 'checkpoint_mismatches',
     'checkpoint_safe_globals', 'history_buffer_getattr', 'register_checkpoint_safe_globals', 'load_config',
     'MixedPrecisionOptimWrapper', 'PRECISIONS', 'cpu_bfloat16_support', 'resolve_precision', 'add_launch_arguments',
-    'configure_launch', 'load_tool_config', 'NON_FINITE_POLICIES', 'NonFiniteLossError', 'NonFiniteLossGuardMixin',
-    'NonFiniteLossHook', 'non_finite_terms'
+    'configure_launch', 'distributed_process_group_closed_at_exit', 'load_tool_config', 'NON_FINITE_POLICIES',
+    'NonFiniteLossError', 'NonFiniteLossGuardMixin', 'NonFiniteLossHook', 'non_finite_terms'
 ]

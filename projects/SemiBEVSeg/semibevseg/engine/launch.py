@@ -3,7 +3,8 @@ import argparse
 import os
 import os.path as osp
 import sys
-from typing import Optional
+from contextlib import contextmanager
+from typing import Iterator, Optional
 
 import torch
 import torch.distributed as torch_dist
@@ -61,3 +62,19 @@ def configure_launch(cfg: Config, config_path: str, launcher: str, work_dir: Opt
                 broadcast_buffers=False,
                 find_unused_parameters=cfg.get('find_unused_parameters', False),
                 device_ids=None)
+
+
+@contextmanager
+def distributed_process_group_closed_at_exit() -> Iterator[None]:
+    """Destroy the process group, if one was started, when the tool's work ends (also on error or exit).
+
+    A gloo group left to the interpreter's finalisation still owns worker threads; destroying them then
+    aborts the process ("terminate called without an active exception", SIGABRT) after the work has
+    finished, which failed ``tools/dist_test.sh`` at random. torch asks every process to call
+    ``destroy_process_group`` before it exits.
+    """
+    try:
+        yield
+    finally:
+        if torch_dist.is_available() and torch_dist.is_initialized():
+            torch_dist.destroy_process_group()
