@@ -14,8 +14,8 @@ from mmengine.runner import Runner
 
 from projects.SemiBEVSeg.semibevseg.engine import (PREEMPTED_EXIT_STATUS, NoReadableCheckpointError, TrainingPreempted,
                                                    add_launch_arguments, bev_datasets, describe_dead_workers,
-                                                   distributed_process_group_closed_at_exit,
-                                                   find_resumable_checkpoint, load_tool_config)
+                                                   distributed_process_group_closed_at_exit, find_resumable_checkpoint,
+                                                   load_tool_config)
 from projects.SemiBEVSeg.semibevseg.engine.sync_bn import SYNC_BN_CHOICES, apply_sync_bn
 
 
