@@ -6,6 +6,7 @@ from pathlib import Path
 
 from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS,
                                                         PROTOCOL_METHODS, paper_ablation_table, summarize)
+from projects.SemiBEVSeg.semibevseg.experiments.paper_reference import COMPONENTS, PAPER_COMPONENT_ABLATION
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -38,6 +39,21 @@ def test_paper_tables_are_filled_and_marked() -> None:
     assert len(paper_rows) >= 6 + 24 + 2 + 6 + 3 + 5 + 3
     assert '| 10 % | Semi-BEVseg (paper) | 20.1 | 60.8 |' in text
     assert '| x |  |  | x |' in text and '17.5 / 19.2 / 21.1 / 22.8 (paper)' in text
+
+
+def test_components_table_quotes_the_paper_reference_data() -> None:
+    """The Components table's paper column is the data the protocol report uses, row by row."""
+    text = RESULTS.read_text()
+    section = text.split('### Components', 1)[1].split('\n### ', 1)[0]
+    quoted = {}
+    for line in section.splitlines():
+        cells = [cell.strip() for cell in line.strip('|').split('|')]
+        if len(cells) != len(COMPONENTS) + 5 or not cells[-1].endswith('(paper)'):
+            continue
+        components = tuple(name for name, mark in zip(COMPONENTS, cells) if mark == 'x')
+        numbers = [float(value) for value in cells[-1].removesuffix('(paper)').split('/')]
+        quoted[components] = dict(zip((0.05, 0.1, 0.2, 0.4), numbers))
+    assert quoted == PAPER_COMPONENT_ABLATION
 
 
 def test_protocol_table_is_the_committed_results() -> None:

@@ -36,11 +36,10 @@ from ..engine.config_loading import load_config, runner_config_keys
 from ..fileio import write_json_atomic
 from .config_derivation import evenly_spaced_subset, replace_data_roots, shorten_schedule
 from .paper_reference import COMPONENTS
-from .run_precision import recorded_precision, training_precision
+from .run_precision import RUN_RECORD, recorded_precision, training_precision
 from .training_curves import load_scalars, supervised_loss
 
 PROTOCOL_CONFIG_DIR = osp.join('configs', 'experiments', 'protocol')
-RUN_RECORD = 'protocol_run.json'
 RESULT_FILE = 'test_metrics.json'
 DEFAULT_RATIOS = (0.05, 0.1)
 DEFAULT_SEEDS = (0, 1, 2)

@@ -12,6 +12,9 @@ from typing import Optional, Tuple
 
 from mmengine.config import Config
 
+# The record each protocol run keeps in its work dir (its config fingerprint and precision).
+RUN_RECORD = 'protocol_run.json'
+
 # What MixedPrecisionOptimWrapper logs at the start of training ("training in bfloat16 autocast on the CPU ...").
 _LOGGED_PRECISION = re.compile(r'MixedPrecisionOptimWrapper: training in (bfloat16|float16|float32)\b')
 
@@ -56,7 +59,7 @@ def recorded_precision(work_dir: str, record: Optional[dict] = None) -> Optional
     Returns:
         ``'bfloat16'``, ``'float16'``, ``'float32'`` or ``None`` when nothing says (no training log yet).
     """
-    record_path = osp.join(work_dir, 'protocol_run.json')
+    record_path = osp.join(work_dir, RUN_RECORD)
     if record is None and osp.isfile(record_path):
         with open(record_path) as stream:
             record = json.load(stream)
