@@ -63,6 +63,15 @@ METHODS: Dict[str, QuickstartMethod] = OrderedDict([
 ])
 DEFAULT_METHODS = 'sup-only semibevseg'
 
+# The training precision of every run. float32 by default, as the protocol: with the paper's loss weights the
+# consistency terms' gradient is ~1e-3 of the supervised one and bfloat16 autocast rounds most of it away, so a
+# bfloat16 comparison would test the semi methods without most of what they add (docs/results.md).
+PRECISIONS: Dict[str, str] = OrderedDict([
+    ('float32', 'every run in float32, as the protocol compares methods'),
+    ('auto', "each config's own setting, bfloat16 where the CPU has AMX / AVX512-BF16 (faster; not for "
+     'comparing semi-supervised methods)'),
+])
+
 
 class WholeNumberOption(NamedTuple):
     """A whole-number option: the environment variable giving its default, the default, ``--tiny``'s value."""
@@ -140,6 +149,11 @@ def build_parser(tiny: bool = False) -> argparse.ArgumentParser:
         metavar='"A B ..."',
         help=f'runs to train and compare, the first is the baseline; any of {" ".join(METHODS)} '
         '(QUICKSTART_METHODS)')
+    parser.add_argument(
+        '--precision',
+        choices=sorted(PRECISIONS),
+        default=os.environ.get('QUICKSTART_PRECISION', 'float32'),
+        help='; '.join(f'{name}: {meaning}' for name, meaning in PRECISIONS.items()) + ' (QUICKSTART_PRECISION)')
     parser.add_argument(
         '--skip-setup',
         action='store_true',
@@ -294,6 +308,8 @@ class Quickstart:
         args = self.args
         for name in args.methods:
             cfg_options = {'randomness.seed': args.seed}
+            if args.precision != 'auto':
+                cfg_options['optim_wrapper.dtype'] = args.precision
             if name == 'sup-only':
                 cfg_options['train_dataloader.dataset.ann_file'] = \
                     f'semibevseg_infos_train_labeled-{LABEL_RATIO}.json'
@@ -358,8 +374,9 @@ class Quickstart:
                 self.checkpoint_path(name),
                 osp.join(work_dir, 'test_metrics.json')
             ]
+        precision = 'float32' if args.precision == 'float32' else "each config's precision"
         title = (f'{" vs ".join(args.methods)}, {LABEL_RATIO} labels, {args.iters} iterations, seed {args.seed}, '
-                 'synthetic world')
+                 f'{precision}, synthetic world')
         run_or_exit(
             tool_command(
                 osp.join('analysis_tools', 'quickstart_report.py'), '--out-dir', osp.join(self.out_dir, 'report'),

@@ -147,6 +147,29 @@ def test_environment_variables_set_the_defaults(monkeypatch: pytest.MonkeyPatch)
     assert quickstart.parse_args(['--tiny']).iters == 4  # --tiny replaces the environment's defaults too
 
 
+def test_runs_train_in_float32_unless_asked_for_the_configs_precision(tmp_path: Path,
+                                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    from mmengine.config import Config
+
+    monkeypatch.delenv('QUICKSTART_PRECISION', raising=False)
+    data_root = tmp_path / 'world'
+    data_root.mkdir()
+    (data_root / 'semibevseg_infos_val.json').write_text(
+        json.dumps(dict(metainfo={}, data_list=[dict(sample_data_token=str(i)) for i in range(8)])))
+    methods = ['--methods', 'sup-only semibevseg cps']
+    for options, expected in (([], 'float32'), (['--precision', 'auto'], 'auto')):
+        out_dir = tmp_path / expected
+        args = quickstart.parse_args([*methods, *options, '--out-dir', str(out_dir), '--data-root', str(data_root)])
+        quickstart.Quickstart(args).write_configs()
+        for name in args.methods:
+            cfg = Config.fromfile(str(out_dir / 'configs' / f'{name}.py'))
+            assert cfg.optim_wrapper.dtype == expected, (name, options)
+    monkeypatch.setenv('QUICKSTART_PRECISION', 'auto')
+    assert quickstart.parse_args([]).precision == 'auto'
+    with pytest.raises(SystemExit):
+        quickstart.parse_args(['--precision', 'bfloat16'])
+
+
 def test_every_method_has_its_cpu_config() -> None:
     for name, method in quickstart.METHODS.items():
         assert (REPO_ROOT / method.config).is_file(), name
