@@ -66,7 +66,7 @@ DEFAULT_METHODS = 'sup-only semibevseg'
 # The training precision of every run. float32 by default, as the protocol: with the paper's loss weights the
 # consistency terms' gradient is ~1e-3 of the supervised one and bfloat16 autocast rounds most of it away, so a
 # bfloat16 comparison would test the semi methods without most of what they add (docs/results.md).
-PRECISIONS: Dict[str, str] = OrderedDict([
+QUICKSTART_PRECISIONS: Dict[str, str] = OrderedDict([
     ('float32', 'every run in float32, as the protocol compares methods'),
     ('auto', "each config's own setting, bfloat16 where the CPU has AMX / AVX512-BF16 (faster; not for "
      'comparing semi-supervised methods)'),
@@ -151,9 +151,10 @@ def build_parser(tiny: bool = False) -> argparse.ArgumentParser:
         '(QUICKSTART_METHODS)')
     parser.add_argument(
         '--precision',
-        choices=sorted(PRECISIONS),
+        choices=list(QUICKSTART_PRECISIONS),
         default=os.environ.get('QUICKSTART_PRECISION', 'float32'),
-        help='; '.join(f'{name}: {meaning}' for name, meaning in PRECISIONS.items()) + ' (QUICKSTART_PRECISION)')
+        help='; '.join(f'{name}: {meaning}'
+                       for name, meaning in QUICKSTART_PRECISIONS.items()) + ' (QUICKSTART_PRECISION)')
     parser.add_argument(
         '--skip-setup',
         action='store_true',
