@@ -5,7 +5,7 @@ import re
 from pathlib import Path
 
 from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS,
-                                                        PROTOCOL_METHODS, paper_ablation_table, summarize)
+                                                        PROTOCOL_METHODS, marked_table, paper_ablation_table, summarize)
 from projects.SemiBEVSeg.semibevseg.experiments.paper_reference import COMPONENTS, PAPER_COMPONENT_ABLATION
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
 
@@ -58,8 +58,7 @@ def test_components_table_quotes_the_paper_reference_data() -> None:
 
 def test_protocol_table_is_the_committed_results() -> None:
     text = RESULTS.read_text()
-    block = re.search(r'<!-- protocol-table:[^>]*-->\n(.*?)<!-- /protocol-table -->', text, re.S)
-    assert block, 'docs/results.md has no <!-- protocol-table --> block'
+    block = marked_table(text, 'docs/results.md')
     with open(REPO_ROOT / 'results' / 'protocol' / 'results.json') as stream:
         runs = json.load(stream)['runs']
     summary = summarize(runs, BEV_CLASSES, BASELINE_METHOD)
@@ -68,7 +67,7 @@ def test_protocol_table_is_the_committed_results() -> None:
         for line in paper_ablation_table(summary, [PROTOCOL_METHODS[name] for name in DEFAULT_METHODS], DEFAULT_RATIOS)
         if line.startswith('|')
     ]
-    assert block.group(1).splitlines() == expected, (
-        'the protocol table of docs/results.md is not that of results/protocol/results.json: paste the table of '
-        "paper_ablation_table over its runs (the one in results/protocol/results.md after "
-        '`python tools/experiments/compare.py --work-dir results/protocol --report-only --ratios 0.05 0.1`)')
+    assert block.splitlines() == expected, (
+        'the protocol table of docs/results.md is not that of results/protocol/results.json: write it with '
+        '`python tools/experiments/compare.py --work-dir results/protocol --report-only --ratios 0.05 0.1 '
+        '--results-doc docs/results.md`')

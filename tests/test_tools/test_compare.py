@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from projects.SemiBEVSeg.semibevseg.experiments import (PROTOCOL_METHODS, RESULT_FILE, RUN_RECORD, ProtocolError,
-                                                        ProtocolRun, RunOverrides, run_config, run_state)
+                                                        ProtocolRun, RunOverrides, marked_table, run_config, run_state)
 
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
 sys.path.insert(0, osp.join(REPO_ROOT, 'tools', 'experiments'))
@@ -50,6 +50,17 @@ def test_missing_world_is_named(tmp_path: Path) -> None:
     world = _fake_world(tmp_path / 'two-way', files=('train', 'val', 'train_labeled-0.1', 'train_unlabeled-0.1'))
     message = _error(['--data-root', world, '--ratios', '0.1'])
     assert 'semibevseg_infos_test.json' in message and '--test-scenes' in message
+
+
+def test_results_document_without_its_table_is_refused_before_training(tmp_path: Path) -> None:
+    world, document = _fake_world(tmp_path / 'w'), tmp_path / 'notes.md'
+    message = _error(['--data-root', world, '--ratios', '0.1', '--results-doc', str(document)])
+    assert f'--results-doc {document}: no such file' in message
+    document.write_text('# Notes without the markers\n')
+    argv = ['--data-root', world, '--ratios', '0.1', '--work-dir', str(tmp_path / 'protocol')]
+    message = _error([*argv, '--results-doc', str(document)])
+    assert str(document) in message and '<!-- protocol-table: ... -->' in message
+    assert not osp.exists(tmp_path / 'protocol')
 
 
 def test_ratio_without_split_file_or_config_is_named(tmp_path: Path) -> None:
@@ -168,6 +179,19 @@ def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, t
     assert [run['run'] for run in report['runs']] == ['sup-only_0.05_seed0']
     assert report['summary']['cells'][0]['mIoU']['n'] == 1
     assert osp.isfile(osp.join(work_dir, 'results.md')) and osp.isfile(osp.join(work_dir, 'curves_0.05.png'))
+
+    # The report's table beside the paper's ablation goes into a results document, its prose kept.
+    document = tmp_path / 'results_doc.md'
+    document.write_text('# Results\n\nProse.\n<!-- protocol-table: from the report -->\n| old |\n'
+                        '<!-- /protocol-table -->\nMore prose.\n')
+    compare.main([*argv, '--report-only', '--results-doc', str(document)])
+    assert f'{document}: its protocol table updated' in capsys.readouterr().out
+    table = marked_table(document.read_text()).splitlines()
+    with open(osp.join(work_dir, 'results.md')) as stream:
+        report_lines = stream.read().splitlines()
+    assert table[0].startswith('| L_sup |') and all(line in report_lines for line in table)
+    assert any(line.startswith('| x |  |  |  | sup-only |') and '(n=1)' in line for line in table)
+    assert document.read_text().startswith('# Results\n\nProse.\n') and document.read_text().endswith('More prose.\n')
 
     # Another schedule in the same work dir is refused, not mixed with this run.
     message = _error([arg if arg != '4' else '6' for arg in argv])

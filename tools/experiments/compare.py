@@ -17,21 +17,22 @@ Examples:
     # a smoke run: 10 iterations, small validation and test subsets, on a small world
     python tools/experiments/compare.py --data-root /tmp/world --work-dir /tmp/protocol --iters 10 \
         --val-interval 5 --val-samples 6 --test-samples 6 --methods sup-only mean-teacher --ratios 0.1 --seeds 0
-    # the report of what has finished, training nothing
-    python tools/experiments/compare.py --report-only
+    # the report of what has finished, training nothing, and its table copied into the results document
+    python tools/experiments/compare.py --report-only --results-doc docs/results.md
 """
 import argparse
 import os.path as osp
 import shlex
 import sys
 import time
-from typing import List, Sequence
+from typing import List, Optional, Sequence
 
 from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS,
                                                         PROTOCOL_METHODS, RESULT_FILE, ProtocolError, RunOverrides,
-                                                        build_grid, check_world, config_fingerprint, execute_run,
-                                                        recorded_precision, run_config, run_state, training_precision,
-                                                        write_protocol_outputs)
+                                                        build_grid, check_results_document, check_world,
+                                                        config_fingerprint, execute_run, recorded_precision, run_config,
+                                                        run_state, training_precision, write_protocol_outputs,
+                                                        write_results_document_table)
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
 
 # The protocol's configs (configs/experiments/protocol/) are found relative to the repository.
@@ -87,6 +88,10 @@ def parse_args(argv: Sequence[str] = None) -> argparse.Namespace:
         'sessions); finished runs do not count')
     parser.add_argument('--dry-run', action='store_true', help='list the runs and their states, train nothing')
     parser.add_argument('--report-only', action='store_true', help='write the report of the finished runs only')
+    parser.add_argument(
+        '--results-doc',
+        help='also write the table beside the paper\'s ablation into this Markdown document, between its '
+        '"<!-- protocol-table: ... -->" and "<!-- /protocol-table -->" lines (e.g. docs/results.md)')
     return parser.parse_args(argv)
 
 
@@ -109,6 +114,8 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
         raise ProtocolError(f'--max-runs must not be negative, got {args.max_runs}')
     runs = build_grid(args.methods, args.ratios, args.seeds, REPO_ROOT)
     counts = check_world(args.data_root, args.ratios)
+    if args.results_doc:
+        check_results_document(args.results_doc)  # before any training, not after hours of it
     overrides = RunOverrides(
         data_root=args.data_root,
         max_iters=args.iters,
@@ -152,12 +159,13 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
         print(f'[protocol {index}/{len(runs)} | {(time.perf_counter() - started) / 60:.1f} min] {run.name}: '
               f'{run.method.description}')
         results.append(execute_run(run, configs[run.name]))
-        trained += not finished
-        write_report(results, args.work_dir, protocol)  # a report of what has finished, after every run
+        if not finished:
+            trained += 1
+            write_report(results, args.work_dir, protocol, args.results_doc)  # so far, after every trained run
     if not results:
         print(f'[protocol] no finished run in {args.work_dir} yet (a run is finished when its {RESULT_FILE} exists)')
         return {}
-    outputs = write_report(results, args.work_dir, protocol)
+    outputs = write_report(results, args.work_dir, protocol, args.results_doc)
     missing = len(runs) - len(results)
     print(f'[protocol] {len(results)} of {len(runs)} runs finished' + (f' ({missing} to go: run the same command '
                                                                        'again)' if missing else '') +
@@ -165,13 +173,16 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
     return outputs
 
 
-def write_report(results: List[dict], work_dir: str, protocol: dict) -> dict:
-    """The report of the runs finished so far (rewritten after every run)."""
+def write_report(results: List[dict], work_dir: str, protocol: dict, results_doc: Optional[str] = None) -> dict:
+    """The report of the runs finished so far (rewritten after every run), its table also into ``results_doc``."""
     title = (f'Semi-BEVseg protocol: {", ".join(protocol["methods"])} at '
              f'{", ".join(f"{100 * r:g} %" for r in protocol["ratios"])} labels, seeds '
              f'{" ".join(map(str, protocol["seeds"]))}')
     methods = [PROTOCOL_METHODS[name] for name in protocol['methods']]
-    return write_protocol_outputs(results, work_dir, BEV_CLASSES, BASELINE_METHOD, protocol, title, methods)
+    outputs = write_protocol_outputs(results, work_dir, BEV_CLASSES, BASELINE_METHOD, protocol, title, methods)
+    if results_doc and write_results_document_table(results_doc, outputs['paper_table']):
+        print(f'[protocol] {results_doc}: its protocol table updated')
+    return outputs
 
 
 if __name__ == '__main__':

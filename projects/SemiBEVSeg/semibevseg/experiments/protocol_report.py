@@ -276,7 +276,8 @@ def write_protocol_outputs(results: List[dict],
             at ``protocol['ratios']``.
 
     Returns:
-        Paths written: ``json``, ``markdown``, ``plots``.
+        Paths written: ``json``, ``markdown``, ``plots``; and ``paper_table``, the Markdown lines of the table
+        beside the paper's ablation (empty without ``methods``).
     """
     summary = summarize(results, class_names, baseline)
     notes = [
@@ -286,6 +287,6 @@ def write_protocol_outputs(results: List[dict],
     json_path, md_path = osp.join(out_dir, 'results.json'), osp.join(out_dir, 'results.md')
     plots = plot_protocol_curves(results, out_dir)
     write_json_atomic(json_path, dict(protocol=protocol, summary=summary, runs=results), indent=2)
-    paper_table = paper_ablation_table(summary, methods, protocol['ratios']) if methods else ()
+    paper_table = paper_ablation_table(summary, methods, protocol['ratios']) if methods else []
     write_text_atomic(md_path, markdown_report(summary, class_names, title, notes, paper_table))
-    return dict(json=json_path, markdown=md_path, plots=plots)
+    return dict(json=json_path, markdown=md_path, plots=plots, paper_table=paper_table)
