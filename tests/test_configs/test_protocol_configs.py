@@ -83,6 +83,25 @@ def test_conjoint_rotation_where_the_method_has_it_and_the_same_one() -> None:
         assert pipeline[position + 1].type == 'Resize3D', name
 
 
+def test_rotation_diagnostic_yaws_every_validation_image_as_cr_trains_and_never_reads_test_scenes() -> None:
+    diagnostics = osp.join(REPO_ROOT, 'configs', 'experiments', 'protocol', 'diagnostics')
+    plain = Config.fromfile(osp.join(diagnostics, 'pon_r18-fpn_protocol_val-scenes-synthetic-3way.py'))
+    rotated = Config.fromfile(osp.join(diagnostics, 'pon_r18-fpn_protocol_val-scenes-rotated-synthetic-3way.py'))
+    cr = _config('sup-only-cr', 0.1)
+    for cfg in (plain, rotated):
+        dataset = cfg.test_dataloader.dataset
+        assert dataset.ann_file == 'semibevseg_infos_val.json' and 'indices' not in dataset  # all 720 images
+        assert cfg.model == cr.model and cfg.randomness == cr.randomness
+    assert plain.test_dataloader.dataset.pipeline == cr.test_dataloader.dataset.pipeline
+    (cr_rotation, ) = [step for step in cr.train_dataloader.dataset.pipeline if step.type == 'ConjointRotation']
+    assert [step for step in rotated.test_dataloader.dataset.pipeline
+            if step.type != 'ConjointRotation'] == plain.test_dataloader.dataset.pipeline
+    types = [step.type for step in rotated.test_dataloader.dataset.pipeline]
+    rotation = rotated.test_dataloader.dataset.pipeline[types.index('ConjointRotation')]
+    assert types[types.index('ConjointRotation') + 1] == 'Resize3D'
+    assert rotation == dict(cr_rotation, prob=1.0)
+
+
 def test_the_normalised_method_is_semibevseg_with_gradient_matched_consistency_weights() -> None:
     for ratio in (0.05, 0.1):
         normalised, paper = _config('semibevseg-normalised', ratio), _config('semibevseg', ratio)
