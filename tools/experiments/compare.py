@@ -4,10 +4,10 @@ Every run trains one config of configs/experiments/protocol/ (the method at the 
 randomness.seed) in its own work dir <work-dir>/<method>_<ratio>_seed<k>/, then tests its final and its
 best-on-validation checkpoints on the test scenes. The protocol is resumable run by run: a run whose
 test_metrics.json exists is skipped, a run with checkpoints resumes from the last one (mmengine resume), and
-a work dir holding another config's run is refused. After every run the report is rewritten:
-<work-dir>/results.json (every run: per-class test IoU of both checkpoints, validation and loss curves),
-results.md (mean ± std over seeds, paired per-seed differences to sup-only, per-class IoU) and
-curves_<ratio>.png.
+a work dir holding another config's run is refused. After every trained run and at the end the report is
+rewritten: <work-dir>/results.json (every run: per-class test IoU of both checkpoints, validation and loss
+curves), results.md (mean ± std over seeds, paired per-seed differences to sup-only, per-class IoU) and
+curves_<ratio>.png; with --results-doc, the table beside the paper's ablation also goes into that document.
 
 Examples:
     # the whole grid (4 methods x 2 ratios x 3 seeds) on the protocol's world
@@ -174,7 +174,8 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
 
 
 def write_report(results: List[dict], work_dir: str, protocol: dict, results_doc: Optional[str] = None) -> dict:
-    """The report of the runs finished so far (rewritten after every run), its table also into ``results_doc``."""
+    """The report of the runs finished so far (after every trained run and at the end), its table also into
+    ``results_doc``."""
     title = (f'Semi-BEVseg protocol: {", ".join(protocol["methods"])} at '
              f'{", ".join(f"{100 * r:g} %" for r in protocol["ratios"])} labels, seeds '
              f'{" ".join(map(str, protocol["seeds"]))}')
