@@ -1,7 +1,12 @@
 """The tools' process-group shutdown: a distributed train or test ends with its gloo group destroyed, also when
 the tool exits with an error, so no rank aborts at interpreter exit after its work is done."""
+import gc
+import weakref
+
 import pytest
+import torch
 import torch.distributed as torch_dist
+from torch.nn.parallel import DistributedDataParallel
 
 from projects.SemiBEVSeg.semibevseg.engine import distributed_process_group_closed_at_exit
 
@@ -29,3 +34,20 @@ def test_without_a_group_nothing_happens() -> None:
     with distributed_process_group_closed_at_exit():
         assert not torch_dist.is_initialized()
     assert not torch_dist.is_initialized()
+
+
+def test_model_wrapper_in_a_reference_cycle_is_freed_while_the_group_lives(tmp_path) -> None:
+    """As the Runner's cycles keep its DDP wrapper (and the group its reducer holds) past the tool's main."""
+    group_alive_when_freed = []
+    gc.disable()  # no automatic collection: only the context manager's may free the cycle
+    try:
+        with distributed_process_group_closed_at_exit():
+            start_single_process_group(tmp_path)
+            wrapper = DistributedDataParallel(torch.nn.Linear(2, 1))
+            wrapper.cycle = [wrapper]
+            weakref.finalize(wrapper, lambda: group_alive_when_freed.append(torch_dist.is_initialized()))
+            del wrapper
+            assert group_alive_when_freed == []
+    finally:
+        gc.enable()
+    assert group_alive_when_freed == [True] and not torch_dist.is_initialized()

@@ -1,5 +1,6 @@
 """Launcher and work-dir set-up shared by tools/train.py and tools/test.py."""
 import argparse
+import gc
 import os
 import os.path as osp
 import sys
@@ -70,11 +71,14 @@ def distributed_process_group_closed_at_exit() -> Iterator[None]:
 
     A gloo group left to the interpreter's finalisation still owns worker threads; destroying them then
     aborts the process ("terminate called without an active exception", SIGABRT) after the work has
-    finished, which failed ``tools/dist_test.sh`` at random. torch asks every process to call
-    ``destroy_process_group`` before it exits.
+    finished, which failed ``tools/dist_test.sh`` and ``tools/dist_train.sh`` at random. torch asks every
+    process to call ``destroy_process_group`` before it exits. The Runner sits in reference cycles, so its
+    DDP wrapper, whose reducer holds the group, outlives the tool's ``main``: unless the cycles are collected
+    first, destroying the group only unregisters it and the group itself still dies in finalisation.
     """
     try:
         yield
     finally:
         if torch_dist.is_available() and torch_dist.is_initialized():
+            gc.collect()
             torch_dist.destroy_process_group()
