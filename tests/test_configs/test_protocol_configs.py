@@ -137,3 +137,41 @@ def test_every_method_trains_with_the_cpu_configs_optimiser(ratio: float) -> Non
     assert cpu_config.optim_wrapper.optimizer == dict(type='Adam', lr=1e-3, fused=True)
     for method in PROTOCOL_METHODS:
         assert _config(method, ratio).optim_wrapper.optimizer == cpu_config.optim_wrapper.optimizer, method
+
+
+def test_the_ema_control_averages_sup_only_cr_as_the_semi_methods_ramp_their_teacher() -> None:
+    """After n iterations the control's average is the teacher of a Mean-Teacher run whose student took the
+    same weights one iteration later (mmengine's first update copies; the teacher starts as the student)."""
+    import torch
+    from mmengine.registry import HOOKS, MODELS
+
+    from projects.SemiBEVSeg.semibevseg.engine import EMAWarmupMeanTeacherHook
+    for ratio in RATIOS:
+        control, cr = _config('sup-only-cr-ema', ratio), _config('sup-only-cr', ratio)
+        (average, ) = control.pop('custom_hooks')
+        assert control.to_dict() == cr.to_dict()
+    (teacher_hook, ) = _config('semibevseg', 0.1).custom_hooks
+    assert average.type == 'EMAHook' and average.get('begin_iter', 0) == 0
+    teacher_ramp = EMAWarmupMeanTeacherHook(**{key: value for key, value in teacher_hook.items() if key != 'type'})
+
+    torch.manual_seed(0)
+    network = torch.nn.Sequential(torch.nn.Linear(3, 2), torch.nn.BatchNorm1d(2))
+    pair = torch.nn.Module()
+    pair.student, pair.teacher = torch.nn.Sequential(torch.nn.Linear(3, 2), torch.nn.BatchNorm1d(2)), None
+    ema = MODELS.build(HOOKS.build(average).ema_cfg, default_args=dict(model=network))  # as EMAHook.before_run
+    for iteration in range(1, 251):  # past the ramp's end (~100 updates at alpha_max 0.99)
+        with torch.no_grad():
+            for tensor in network.state_dict().values():
+                if tensor.dtype.is_floating_point:
+                    tensor.copy_(torch.randn_like(tensor))
+        network(torch.randn(4, 3))  # BatchNorm statistics: buffers are averaged as the teacher's
+        ema.update_parameters(network)
+        pair.student.load_state_dict(network.state_dict())
+        if iteration == 1:
+            pair.teacher = torch.nn.Sequential(torch.nn.Linear(3, 2), torch.nn.BatchNorm1d(2))
+            pair.teacher.load_state_dict(network.state_dict())
+        else:
+            teacher_ramp.momentum_update(pair, 1.0 - teacher_ramp.decay(iteration - 1))
+        for name, tensor in ema.module.state_dict().items():
+            if tensor.dtype.is_floating_point:
+                torch.testing.assert_close(tensor, pair.teacher.state_dict()[name], msg=f'{name} at {iteration}')

@@ -232,3 +232,50 @@ def test_started_run_of_another_precision_restarts_recorded_in_this_one(three_wa
     assert 'stopped before its first checkpoint: training from iteration 0' in capsys.readouterr().out
     with open(record_path) as stream:
         assert json.load(stream) == dict(record, precision=here)
+
+
+def test_ema_control_resumes_its_average_and_is_tested_on_it(three_way_world: str, tmp_path: Path,
+                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """sup-only-cr-ema: stopped after iteration 2 and resumed, its average goes on from 2 updates, not from a
+    copy of the resumed network; its test numbers are those of the averaged weights the checkpoint holds."""
+    import torch
+    from mmengine.runner import IterBasedTrainLoop
+
+    from projects.SemiBEVSeg.semibevseg.experiments.protocol import evaluate_checkpoint
+    work_dir = str(tmp_path / 'protocol')
+    argv = [
+        '--methods', 'sup-only-cr-ema', '--ratios', '0.05', '--seeds', '0', '--data-root', three_way_world,
+        '--work-dir', work_dir, *SMOKE
+    ]
+    original = IterBasedTrainLoop.run_iter
+
+    def stopped_after_two(loop, data_batch) -> None:
+        if loop.iter == 2:
+            raise KeyboardInterrupt('stopped after iteration 2')
+        original(loop, data_batch)
+
+    monkeypatch.setattr(IterBasedTrainLoop, 'run_iter', stopped_after_two)
+    with pytest.raises(KeyboardInterrupt):
+        compare.main(argv)
+    monkeypatch.undo()
+    compare.main(argv)
+
+    run_dir = osp.join(work_dir, 'sup-only-cr-ema_0.05_seed0')
+    with open(osp.join(run_dir, RESULT_FILE)) as stream:
+        result = json.load(stream)
+    assert result['resumed'] and result['evaluated'] == 'EMA' and result['best_val']['selected_on'] == 'mIoU'
+    checkpoint = torch.load(osp.join(run_dir, 'iter_4.pth'), map_location='cpu', weights_only=False)
+    averaged, network = checkpoint['state_dict'], checkpoint['ema_state_dict']
+    assert int(network['steps']) == 4  # one update per iteration, across the resume
+    name = next(
+        key for key in averaged if key.endswith('weight') and averaged[key].dtype.is_floating_point
+        and not torch.equal(averaged[key], network[f'module.{key}']))
+    assert name  # the average is not the network
+
+    # The same checkpoint tested through sup-only-cr's config (no EMA hook, so its state_dict as it is).
+    plain = run_config(
+        ProtocolRun(PROTOCOL_METHODS['sup-only-cr'], 0.05, 0), REPO_ROOT, str(tmp_path / 'plain'),
+        RunOverrides(
+            data_root=three_way_world, max_iters=4, val_interval=2, val_samples=2, test_samples=2, num_workers=0))
+    metrics = evaluate_checkpoint(plain, osp.join(run_dir, 'iter_4.pth'), str(tmp_path / 'plain'), 'plain-test')
+    assert metrics['mIoU'] == result['final']['test']['mIoU']

@@ -54,10 +54,14 @@ def test_bad_schedule_is_refused(data_root: str) -> None:
         derive_short_run_config(SEMI_CONFIG, data_root, max_iters=10, val_interval=20, vis_interval=1)
 
 
-def test_a_constant_decay_mean_teacher_hook_is_scaled_the_same_way() -> None:
+def test_constant_decay_teacher_and_weight_average_hooks_are_scaled_the_same_way() -> None:
     hook = dict(type='mmdet.MeanTeacherHook', momentum=0.01)
     scale_ema_horizon(hook, 10.0)
     assert hook['momentum'] == pytest.approx(1 - 0.99**10)
+    average = dict(type='EMAHook', ema_type='MomentumAnnealingEMA', momentum=0.01, gamma=1)
+    scale_ema_horizon(average, 10.0)
+    assert average == dict(
+        type='EMAHook', ema_type='MomentumAnnealingEMA', momentum=pytest.approx(1 - 0.99**10), gamma=1)
     other = dict(type='BEVSegVisualizationHook', interval=3)
     scale_ema_horizon(other, 10.0)
     assert other == dict(type='BEVSegVisualizationHook', interval=3)

@@ -54,12 +54,16 @@ def scale_ema_horizon(hook: dict, factor: float) -> None:
 
     The EMA horizon ``1 / (1 - decay)`` then shrinks by about ``factor``, i.e. covers the same fraction of
     the shorter run. ``EMAWarmupMeanTeacherHook``: its ceiling ``max_decay``, the ramp itself unchanged;
-    ``mmdet.MeanTeacherHook``: its constant decay ``1 - momentum``.
+    ``mmdet.MeanTeacherHook``: its constant decay ``1 - momentum``; mmengine's ``EMAHook`` (weight averages
+    of one network): its decay ``1 - momentum``, for ``MomentumAnnealingEMA`` the floor of its ramp (the
+    ramp itself unchanged).
     """
     if hook.get('type') == 'EMAWarmupMeanTeacherHook':
         hook['max_decay'] = hook.get('max_decay', 0.999)**factor
     elif hook.get('type') in ('mmdet.MeanTeacherHook', 'MeanTeacherHook'):
         hook['momentum'] = 1 - (1 - hook.get('momentum', 0.001))**factor
+    elif hook.get('type') == 'EMAHook':
+        hook['momentum'] = 1 - (1 - hook.get('momentum', 0.0002))**factor
 
 
 def shorten_schedule(cfg: Config, max_iters: int, val_interval: int) -> None:

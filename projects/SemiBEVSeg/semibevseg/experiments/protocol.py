@@ -56,7 +56,8 @@ class ProtocolMethod:
         config: Config file name under ``configs/experiments/protocol/`` with ``{ratio}`` for the label ratio
             (``label_ratio_name``: 0.05 -> ``0.05``, 0.1 -> ``0.1``).
         description: One line for the report.
-        evaluated: Which network the numbers are of (``'network'`` or ``'teacher'``).
+        evaluated: Which network the numbers are of (``'network'``, ``'teacher'``, or ``'EMA'``: an average of
+            the network's weights, mmengine's ``EMAHook``).
         val_metric: The validation key that selects the best checkpoint and draws the curve.
         components: What it trains with, of ``paper_reference.COMPONENTS`` (L_sup, L_sc, L_fc, CR).
         in_paper: Whether the paper's component ablation has it (its row: ``components``); ``False`` for a
@@ -97,6 +98,14 @@ PROTOCOL_METHODS: Dict[str, ProtocolMethod] = {
             config='sup-only-cr_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
             description='sup-only + conjoint rotation on the labeled images',
             components=('L_sup', 'CR')),
+        ProtocolMethod(
+            name='sup-only-cr-ema',
+            config='sup-only-cr-ema_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
+            description='sup-only + CR evaluated on an EMA of its weights, ramped as the teacher (a control: the '
+            'teacher without unlabeled images)',
+            evaluated='EMA',
+            components=('L_sup', 'CR'),
+            in_paper=False),
         ProtocolMethod(
             name='mean-teacher',
             config='mean-teacher_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
