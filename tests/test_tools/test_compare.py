@@ -112,17 +112,9 @@ def _val_iters(work_dir: str) -> list:
     return sessions
 
 
-def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, tmp_path: Path,
-                                                         monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+def _stopped_after_iteration_two(argv: list, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Run compare.py with ``argv`` until training stops, as a killed process would, after iteration 2."""
     from mmengine.runner import IterBasedTrainLoop
-    work_dir = str(tmp_path / 'protocol')
-    argv = [
-        '--methods', 'sup-only', '--ratios', '0.05', '--seeds', '0', '--data-root', three_way_world, '--work-dir',
-        work_dir, *SMOKE
-    ]
-    run_dir = osp.join(work_dir, 'sup-only_0.05_seed0')
-
-    # Session 1 stops (as a killed process would) after the checkpoint of iteration 2.
     original = IterBasedTrainLoop.run_iter
 
     def stopped_after_two(loop, data_batch) -> None:
@@ -134,6 +126,19 @@ def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, t
     with pytest.raises(KeyboardInterrupt):
         compare.main(argv)
     monkeypatch.undo()
+
+
+def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    work_dir = str(tmp_path / 'protocol')
+    argv = [
+        '--methods', 'sup-only', '--ratios', '0.05', '--seeds', '0', '--data-root', three_way_world, '--work-dir',
+        work_dir, *SMOKE
+    ]
+    run_dir = osp.join(work_dir, 'sup-only_0.05_seed0')
+
+    # Session 1 stops (as a killed process would) after the checkpoint of iteration 2.
+    _stopped_after_iteration_two(argv, monkeypatch)
     assert osp.isfile(osp.join(run_dir, 'iter_2.pth')) and not osp.exists(osp.join(run_dir, 'iter_4.pth'))
     assert not osp.exists(osp.join(run_dir, RESULT_FILE)) and not osp.exists(osp.join(work_dir, 'results.json'))
 
@@ -239,7 +244,6 @@ def test_ema_control_resumes_its_average_and_is_tested_on_it(three_way_world: st
     """sup-only-cr-ema: stopped after iteration 2 and resumed, its average goes on from 2 updates, not from a
     copy of the resumed network; its test numbers are those of the averaged weights the checkpoint holds."""
     import torch
-    from mmengine.runner import IterBasedTrainLoop
 
     from projects.SemiBEVSeg.semibevseg.experiments.protocol import evaluate_checkpoint
     work_dir = str(tmp_path / 'protocol')
@@ -247,17 +251,7 @@ def test_ema_control_resumes_its_average_and_is_tested_on_it(three_way_world: st
         '--methods', 'sup-only-cr-ema', '--ratios', '0.05', '--seeds', '0', '--data-root', three_way_world,
         '--work-dir', work_dir, *SMOKE
     ]
-    original = IterBasedTrainLoop.run_iter
-
-    def stopped_after_two(loop, data_batch) -> None:
-        if loop.iter == 2:
-            raise KeyboardInterrupt('stopped after iteration 2')
-        original(loop, data_batch)
-
-    monkeypatch.setattr(IterBasedTrainLoop, 'run_iter', stopped_after_two)
-    with pytest.raises(KeyboardInterrupt):
-        compare.main(argv)
-    monkeypatch.undo()
+    _stopped_after_iteration_two(argv, monkeypatch)
     compare.main(argv)
 
     run_dir = osp.join(work_dir, 'sup-only-cr-ema_0.05_seed0')
