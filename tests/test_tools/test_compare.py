@@ -261,10 +261,9 @@ def test_ema_control_resumes_its_average_and_is_tested_on_it(three_way_world: st
     checkpoint = torch.load(osp.join(run_dir, 'iter_4.pth'), map_location='cpu', weights_only=False)
     averaged, network = checkpoint['state_dict'], checkpoint['ema_state_dict']
     assert int(network['steps']) == 4  # one update per iteration, across the resume
-    name = next(
-        key for key in averaged if key.endswith('weight') and averaged[key].dtype.is_floating_point
-        and not torch.equal(averaged[key], network[f'module.{key}']))
-    assert name  # the average is not the network
+    assert any(  # the average is not the network
+        key.endswith('weight') and not torch.equal(averaged[key], network[f'module.{key}']) for key in averaged
+        if averaged[key].dtype.is_floating_point)
 
     # The same checkpoint tested through sup-only-cr's config (no EMA hook, so its state_dict as it is).
     plain = run_config(

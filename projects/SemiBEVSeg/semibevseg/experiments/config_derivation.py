@@ -49,6 +49,10 @@ def set_input_size(node: Any, scale: Tuple[int, int]) -> int:
     return count
 
 
+# Hooks whose EMA decay is ``1 - momentum``, with their libraries' default momentum.
+_DEFAULT_MOMENTUM = {'mmdet.MeanTeacherHook': 0.001, 'MeanTeacherHook': 0.001, 'EMAHook': 0.0002}
+
+
 def scale_ema_horizon(hook: dict, factor: float) -> None:
     """Raise an EMA teacher hook's decay to the power ``factor = old_iters / new_iters`` (other hooks: as is).
 
@@ -60,10 +64,8 @@ def scale_ema_horizon(hook: dict, factor: float) -> None:
     """
     if hook.get('type') == 'EMAWarmupMeanTeacherHook':
         hook['max_decay'] = hook.get('max_decay', 0.999)**factor
-    elif hook.get('type') in ('mmdet.MeanTeacherHook', 'MeanTeacherHook'):
-        hook['momentum'] = 1 - (1 - hook.get('momentum', 0.001))**factor
-    elif hook.get('type') == 'EMAHook':
-        hook['momentum'] = 1 - (1 - hook.get('momentum', 0.0002))**factor
+    elif hook.get('type') in _DEFAULT_MOMENTUM:
+        hook['momentum'] = 1 - (1 - hook.get('momentum', _DEFAULT_MOMENTUM[hook['type']]))**factor
 
 
 def shorten_schedule(cfg: Config, max_iters: int, val_interval: int) -> None:
