@@ -1,11 +1,15 @@
 """docs/results.md: every config it names exists, every paper number it quotes is marked as the paper's, and
-its protocol table is the committed protocol results'."""
+its protocol tables are the committed protocol results'."""
 import json
 import re
 from pathlib import Path
+from typing import Callable
+
+import pytest
 
 from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS,
-                                                        PROTOCOL_METHODS, marked_table, paper_ablation_table, summarize)
+                                                        PROTOCOL_METHODS, control_table, marked_table,
+                                                        paper_ablation_table, summarize)
 from projects.SemiBEVSeg.semibevseg.experiments.paper_reference import COMPONENTS, PAPER_COMPONENT_ABLATION
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
 
@@ -56,18 +60,16 @@ def test_components_table_quotes_the_paper_reference_data() -> None:
     assert quoted == PAPER_COMPONENT_ABLATION
 
 
-def test_protocol_table_is_the_committed_results() -> None:
-    text = RESULTS.read_text()
-    block = marked_table(text, 'docs/results.md')
+@pytest.mark.parametrize('name, table', [('protocol-table', paper_ablation_table),
+                                         ('protocol-steps-table', control_table)])
+def test_protocol_tables_are_the_committed_results(name: str, table: Callable) -> None:
+    block = marked_table(RESULTS.read_text(), 'docs/results.md', name)
     with open(REPO_ROOT / 'results' / 'protocol' / 'results.json') as stream:
         runs = json.load(stream)['runs']
     summary = summarize(runs, BEV_CLASSES, BASELINE_METHOD)
-    expected = [
-        line
-        for line in paper_ablation_table(summary, [PROTOCOL_METHODS[name] for name in DEFAULT_METHODS], DEFAULT_RATIOS)
-        if line.startswith('|')
-    ]
-    assert block.splitlines() == expected, (
-        'the protocol table of docs/results.md is not that of results/protocol/results.json: write it with '
+    methods = [PROTOCOL_METHODS[method] for method in DEFAULT_METHODS]
+    expected = [line for line in table(summary, methods, DEFAULT_RATIOS) if line.startswith('|')]
+    assert expected and block.splitlines() == expected, (
+        f'the {name} of docs/results.md is not that of results/protocol/results.json: write it with '
         '`python tools/experiments/compare.py --work-dir results/protocol --report-only --ratios 0.05 0.1 '
         '--results-doc docs/results.md`')

@@ -4,7 +4,8 @@ from typing import Optional
 import pytest
 
 from projects.SemiBEVSeg.semibevseg.experiments import PROTOCOL_METHODS, ProtocolMethod
-from projects.SemiBEVSeg.semibevseg.experiments.protocol_report import markdown_report, paper_ablation_table, summarize
+from projects.SemiBEVSeg.semibevseg.experiments.protocol_report import (control_table, markdown_report,
+                                                                        paper_ablation_table, summarize)
 
 CLASSES = ('drivable_area', 'car')
 
@@ -81,10 +82,55 @@ def test_methods_stand_beside_the_paper_row_of_their_components() -> None:
     # A method beyond the paper shares the method's components but never the paper's numbers.
     assert rows['semibevseg-normalised'] == ('| x | x | x | x | semibevseg-normalised | beyond the paper | - | - | '
                                              'beyond the paper | 19.00 (n=1) | +1.00 (n=1) |')
-    table = markdown_report(summary, CLASSES, 'protocol', paper_table=lines)
+    table = markdown_report(summary, CLASSES, 'protocol', tables=[lines])
     assert table.index("Beside the paper's component ablation") > table.index('Paired per-seed difference')
 
 
 def test_a_method_with_an_unknown_component_is_refused_naming_it() -> None:
     with pytest.raises(ValueError, match=r"method 'typo': unknown components \['L_cs'\]"):
         ProtocolMethod(name='typo', config='typo.py', description='', components=('L_sup', 'L_cs'))
+
+
+def test_every_control_is_a_method_of_the_grid_with_a_subset_of_its_components() -> None:
+    """A control is the method one step below: in the grid, never itself, its components among the method's."""
+    with_control = [method for method in PROTOCOL_METHODS.values() if method.control]
+    assert {method.name for method in with_control} == set(PROTOCOL_METHODS) - {'sup-only'}
+    for method in with_control:
+        control = PROTOCOL_METHODS[method.control]
+        assert control.name != method.name and set(control.components) <= set(method.components)
+    assert PROTOCOL_METHODS['semibevseg'].control == 'sup-only-cr-ema'
+
+
+def test_each_method_stands_beside_its_paired_difference_to_its_control() -> None:
+    results = [
+        _result('sup-only', 0, 0.18, 'float32'),
+        _result('sup-only', 1, 0.20, 'float32'),
+        _result('sup-only-cr', 0, 0.17, 'float32'),
+        _result('sup-only-cr', 1, 0.21, 'float32'),
+        _result('sup-only-cr-ema', 0, 0.175, 'float32'),
+        _result('sup-only-cr-ema', 1, 0.20, 'bfloat16'),
+        _result('semibevseg', 0, 0.19, 'float32'),
+        _result('mean-teacher', 0, 0.30, 'float32', ratio=0.05)
+    ]
+    summary = summarize(results, CLASSES, 'sup-only')
+    lines = control_table(summary, list(PROTOCOL_METHODS.values()), [0.05, 0.1])
+    rows = {
+        line.split('|')[1].strip(): line
+        for line in lines if line.split('|')[1:2] != [] and line.split('|')[1].strip() in PROTOCOL_METHODS
+    }
+    assert list(rows) == [name for name in PROTOCOL_METHODS if name != 'sup-only']
+    assert rows['sup-only-cr'] == ('| sup-only-cr | sup-only | conjoint rotation | - | - | +0.00 ± 1.41 (n=2) | '
+                                   '0: -1.00, 1: +1.00 |')
+    # Against sup-only + CR, not sup-only; the bfloat16 seed is named, not paired.
+    assert rows['sup-only-cr-ema'].endswith('| - | - | +0.50 (n=1) | 0: +0.50, 1: other precision |')
+    assert rows['semibevseg'].endswith('| - | - | +1.50 (n=1) | 0: +1.50 |')
+    # No control run at that ratio: nothing to pair.
+    assert rows['mean-teacher'].endswith('| - | - | - | - |')
+    assert control_table(summary, [PROTOCOL_METHODS['sup-only']], [0.1]) == []
+    table = markdown_report(summary, CLASSES, 'protocol', tables=[lines])
+    assert table.index('What each step adds') > table.index('Paired per-seed difference')
+
+
+def test_a_control_without_its_step_is_refused() -> None:
+    with pytest.raises(ValueError, match="method 'half': a control needs the step"):
+        ProtocolMethod(name='half', config='half.py', description='', control='sup-only')

@@ -43,3 +43,19 @@ def test_a_document_without_exactly_one_table_is_named_and_kept(tmp_path: Path, 
 def test_a_missing_document_is_named(tmp_path: Path) -> None:
     with pytest.raises(ProtocolError, match=f'--results-doc {tmp_path / "absent.md"}: no such file'):
         check_results_document(str(tmp_path / 'absent.md'))
+
+
+def test_each_named_table_is_written_into_its_own_block(tmp_path: Path) -> None:
+    path = tmp_path / 'results.md'
+    path.write_text(DOCUMENT + '\n<!-- protocol-steps-table: from results.json -->\n<!-- /protocol-steps-table -->\n')
+    check_results_document(str(path))
+    assert write_results_document_table(str(path), ['| step |', '| 5 |'], 'protocol-steps-table')
+    assert marked_table(path.read_text(), name='protocol-steps-table') == '| step |\n| 5 |\n'
+    assert marked_table(path.read_text()) == '| a | b |\n| 1 | 2 |\n'
+
+
+def test_a_document_without_the_steps_table_is_refused_naming_it(tmp_path: Path) -> None:
+    path = tmp_path / 'results.md'
+    path.write_text(DOCUMENT)
+    with pytest.raises(ProtocolError, match='"<!-- protocol-steps-table: ... -->" .* found 0'):
+        check_results_document(str(path))

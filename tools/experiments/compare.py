@@ -28,8 +28,8 @@ import time
 from typing import List, Optional, Sequence
 
 from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS,
-                                                        PROTOCOL_METHODS, RESULT_FILE, ProtocolError, RunOverrides,
-                                                        build_grid, check_results_document, check_world,
+                                                        DOCUMENT_TABLES, PROTOCOL_METHODS, RESULT_FILE, ProtocolError,
+                                                        RunOverrides, build_grid, check_results_document, check_world,
                                                         config_fingerprint, execute_run, recorded_precision, run_config,
                                                         run_state, training_precision, write_protocol_outputs,
                                                         write_results_document_table)
@@ -174,15 +174,17 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
 
 
 def write_report(results: List[dict], work_dir: str, protocol: dict, results_doc: Optional[str] = None) -> dict:
-    """The report of the runs finished so far (after every trained run and at the end), its table also into
-    ``results_doc``."""
+    """The report of the runs finished so far (after every trained run and at the end), its tables beside the
+    paper's ablation and of what each step adds also into ``results_doc``."""
     title = (f'Semi-BEVseg protocol: {", ".join(protocol["methods"])} at '
              f'{", ".join(f"{100 * r:g} %" for r in protocol["ratios"])} labels, seeds '
              f'{" ".join(map(str, protocol["seeds"]))}')
     methods = [PROTOCOL_METHODS[name] for name in protocol['methods']]
     outputs = write_protocol_outputs(results, work_dir, BEV_CLASSES, BASELINE_METHOD, protocol, title, methods)
-    if results_doc and write_results_document_table(results_doc, outputs['paper_table']):
-        print(f'[protocol] {results_doc}: its protocol table updated')
+    if results_doc:
+        for name, lines in zip(DOCUMENT_TABLES, (outputs['paper_table'], outputs['steps_table'])):
+            if write_results_document_table(results_doc, lines, name):
+                print(f'[protocol] {results_doc}: its {name} updated')
     return outputs
 
 

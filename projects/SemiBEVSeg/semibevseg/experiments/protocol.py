@@ -62,6 +62,9 @@ class ProtocolMethod:
         components: What it trains with, of ``paper_reference.COMPONENTS`` (L_sup, L_sc, L_fc, CR).
         in_paper: Whether the paper's component ablation has it (its row: ``components``); ``False`` for a
             method beyond the paper that shares a row's components.
+        control: The method of the grid it differs from by one step (``None``: none), so that its paired
+            difference to it measures what that step adds.
+        step: That step, in a few words, for the report.
     """
 
     name: str
@@ -71,11 +74,16 @@ class ProtocolMethod:
     val_metric: str = 'mIoU'
     components: Tuple[str, ...] = ('L_sup', )
     in_paper: bool = True
+    control: Optional[str] = None
+    step: str = ''
 
     def __post_init__(self) -> None:
         unknown = [component for component in self.components if component not in COMPONENTS]
         if unknown:
             raise ValueError(f'method {self.name!r}: unknown components {unknown}; known: {list(COMPONENTS)}')
+        if bool(self.control) != bool(self.step):
+            raise ValueError(f'method {self.name!r}: a control needs the step that separates them, and a step '
+                             f'its control (control={self.control!r}, step={self.step!r})')
 
     def config_path(self, ratio: float, config_root: str) -> str:
         """The method's config for ``ratio`` under the repository root ``config_root``."""
@@ -97,7 +105,9 @@ PROTOCOL_METHODS: Dict[str, ProtocolMethod] = {
             name='sup-only-cr',
             config='sup-only-cr_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
             description='sup-only + conjoint rotation on the labeled images',
-            components=('L_sup', 'CR')),
+            components=('L_sup', 'CR'),
+            control='sup-only',
+            step='conjoint rotation'),
         ProtocolMethod(
             name='sup-only-cr-ema',
             config='sup-only-cr-ema_pon_r18-fpn_1xb2-protocol_sup-{ratio}-synthetic-3way.py',
@@ -105,26 +115,34 @@ PROTOCOL_METHODS: Dict[str, ProtocolMethod] = {
             'teacher without unlabeled images)',
             evaluated='EMA',
             components=('L_sup', 'CR'),
-            in_paper=False),
+            in_paper=False,
+            control='sup-only-cr',
+            step="the teacher's weight averaging, no unlabeled image"),
         ProtocolMethod(
             name='mean-teacher',
             config='mean-teacher_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
             description='Mean Teacher: L_sc under the flip, no L_fc, no CR',
             **_ON_THE_TEACHER,
-            components=('L_sup', 'L_sc')),
+            components=('L_sup', 'L_sc'),
+            control='sup-only',
+            step='unlabeled images through L_sc, and the teacher'),
         ProtocolMethod(
             name='semibevseg',
             config='semibevseg_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
             description='Semi-BEVseg: L_sc + L_fc under the flip + conjoint rotation',
             **_ON_THE_TEACHER,
-            components=('L_sup', 'L_sc', 'L_fc', 'CR')),
+            components=('L_sup', 'L_sc', 'L_fc', 'CR'),
+            control='sup-only-cr-ema',
+            step="unlabeled images through L_sc + L_fc, the paper's weights"),
         ProtocolMethod(
             name='semibevseg-normalised',
             config='semibevseg-normalised_pon_r18-fpn_1xb2-protocol_semi-{ratio}-synthetic-3way.py',
             description='Semi-BEVseg, consistency weights matched to the supervised gradient (beyond the paper)',
             **_ON_THE_TEACHER,
             components=('L_sup', 'L_sc', 'L_fc', 'CR'),
-            in_paper=False),
+            in_paper=False,
+            control='sup-only-cr-ema',
+            step='unlabeled images through L_sc + L_fc, normalised weights'),
     )
 }
 DEFAULT_METHODS = list(PROTOCOL_METHODS)

@@ -2,8 +2,9 @@
 
 Numbers are test-scene IoUs of the final checkpoint (the protocol's result), with the best-on-validation
 checkpoint's beside them; mean and sample standard deviation over seeds per method and label ratio, and the
-paired per-seed differences to the baseline (same ratio, same seed: the same labeled images and init seed,
-and the same training precision: a bfloat16 run is never paired with a float32 one).
+paired per-seed differences to the baseline, and of each method to its control (the method it differs from by
+one step): same ratio, same seed (the same labeled images and init seed), and the same training precision (a
+bfloat16 run is never paired with a float32 one).
 """
 import math
 import os.path as osp
@@ -76,24 +77,39 @@ def summarize(results: List[dict], class_names: Sequence[str], baseline: str) ->
                     name: _mean_std([_metric(runs[seed], 'final', f'IoU_{name}') for seed in seeds])
                     for name in class_names
                 })
-            base = by_cell.get((baseline, ratio))
-            if method != baseline and base:
-                differences, other_precision = {}, []
-                for seed in seeds:
-                    ours, theirs = per_seed[str(seed)], _metric(base.get(seed) or {}, 'final', 'mIoU')
-                    if seed not in base or ours is None or theirs is None:
-                        continue
-                    if runs[seed].get('precision') != base[seed].get('precision'):
-                        other_precision.append(seed)
-                        continue
-                    differences[str(seed)] = ours - theirs
-                cell['paired_difference'] = dict(
-                    baseline=baseline,
-                    per_seed=differences,
-                    not_paired_other_precision=other_precision,
-                    **_mean_std(list(differences.values())))
             cells.append(cell)
+    by_method_ratio = {(cell['method'], cell['ratio']): cell for cell in cells}
+    for cell in cells:
+        base = by_method_ratio.get((baseline, cell['ratio']))
+        if cell['method'] != baseline and base:
+            cell['paired_difference'] = paired_difference(cell, base)
     return dict(cells=cells, methods=methods, ratios=ratios, baseline=baseline)
+
+
+def paired_difference(cell: Dict, other: Dict) -> Dict:
+    """Per-seed test mIoU differences of one ``summarize`` cell to another of the same ratio.
+
+    Only seeds both have, with a result in both and trained in the same precision, are paired; seeds of
+    another precision are listed instead.
+
+    Returns:
+        ``baseline`` (the other cell's method), ``per_seed`` differences, ``not_paired_other_precision`` (seeds)
+        and mean / std / n over the paired seeds.
+    """
+    differences, other_precision = {}, []
+    for seed in map(str, cell['seeds']):
+        ours, theirs = cell['per_seed'][seed], other['per_seed'].get(seed)
+        if ours is None or theirs is None:
+            continue
+        if cell['precision'][seed] != other['precision'][seed]:
+            other_precision.append(int(seed))
+            continue
+        differences[seed] = ours - theirs
+    return dict(
+        baseline=other['method'],
+        per_seed=differences,
+        not_paired_other_precision=other_precision,
+        **_mean_std(list(differences.values())))
 
 
 def _pct(stats: Dict[str, Optional[float]], signed: bool = False) -> str:
@@ -107,6 +123,44 @@ def _pct_with_n(stats: Optional[Dict[str, Optional[float]]], signed: bool = Fals
     if not stats or not stats.get('n'):
         return '-'
     return f'{_pct(stats, signed)} (n={stats["n"]})'
+
+
+def _per_seed_text(difference: Dict) -> str:
+    per_seed = [f'{seed}: {100 * value:+.2f}' for seed, value in difference['per_seed'].items()]
+    return ', '.join(per_seed + [f'{seed}: other precision' for seed in difference['not_paired_other_precision']])
+
+
+def control_table(summary: Dict, methods: Sequence[ProtocolMethod], ratios: Sequence[float]) -> List[str]:
+    """Markdown lines: every method with a control beside its paired difference to it, what its step adds.
+
+    Args:
+        summary: ``summarize``'s output.
+        methods: The grid's methods, in the table's order; those without a control are left out.
+        ratios: Label ratios, two columns each (mean ± std (n), per seed); '-' until both have a result.
+
+    Returns:
+        The section's lines; none when no method has a control.
+    """
+    with_control = [method for method in methods if method.control]
+    if not with_control:
+        return []
+    cells = {(cell['method'], cell['ratio']): cell for cell in summary['cells']}
+    lines = [
+        "## What each step adds: paired per-seed difference to the method's control (test mIoU, points)", '',
+        'Each method differs from its control by one step. A pair shares the seed, so the labeled images and the '
+        'initialisation; a Mean Teacher draws its labeled batches through another sampler than a supervised '
+        'run, so a pair of the two kinds does not share the data order, and only more seeds shrink that part.', '',
+        '| method | control | step | ' + ' | '.join(f'{100 * r:g} %: mean ± std | per seed' for r in ratios) + ' |',
+        '| :--- | :--- | :--- |' + ' ---: | :--- |' * len(ratios)
+    ]
+    for method in with_control:
+        row = [method.name, method.control, method.step]
+        for ratio in ratios:
+            cell, control = cells.get((method.name, ratio)), cells.get((method.control, ratio))
+            difference = paired_difference(cell, control) if cell and control else None
+            row += [_pct_with_n(difference, signed=True), _per_seed_text(difference)] if difference else ['-', '-']
+        lines.append('| ' + ' | '.join(row) + ' |')
+    return lines
 
 
 def paper_ablation_table(summary: Dict, methods: Sequence[ProtocolMethod], ratios: Sequence[float]) -> List[str]:
@@ -153,10 +207,11 @@ def markdown_report(summary: Dict,
                     class_names: Sequence[str],
                     title: str,
                     notes: Sequence[str] = (),
-                    paper_table: Sequence[str] = ()) -> str:
+                    tables: Sequence[Sequence[str]] = ()) -> str:
     """The Markdown tables: mIoU per method and ratio, paired differences, per-class IoU per ratio.
 
-    ``paper_table`` (``paper_ablation_table``'s lines), when given, follows the paired differences.
+    ``tables`` (Markdown lines each, e.g. ``control_table``'s and ``paper_ablation_table``'s) follow the paired
+    differences in their order; empty ones are left out.
     """
     lines = [f'# {title}', '']
     lines.extend(notes)
@@ -194,12 +249,11 @@ def markdown_report(summary: Dict,
             if not difference:
                 row += ['-', '-']
                 continue
-            per_seed = [f'{seed}: {100 * value:+.2f}' for seed, value in difference['per_seed'].items()]
-            per_seed += [f'{seed}: other precision' for seed in difference['not_paired_other_precision']]
-            row += [_pct(difference, signed=True), ', '.join(per_seed)]
+            row += [_pct(difference, signed=True), _per_seed_text(difference)]
         lines.append(f'| {method} | ' + ' | '.join(row) + ' |')
-    if paper_table:
-        lines += [''] + list(paper_table)
+    for table in tables:
+        if table:
+            lines += [''] + list(table)
     lines += [
         '', '## Best-on-validation checkpoint, test mIoU (%)', '',
         '| method | ' + ' | '.join(f'{100 * r:g} %' for r in ratios) + ' |', '| :--- |' + ' ---: |' * len(ratios)
@@ -273,11 +327,12 @@ def write_protocol_outputs(results: List[dict],
         protocol: What was run (methods, ratios, seeds, data root, overrides, command), stored as is.
         title: Markdown title.
         methods: The grid's methods: with them, the report puts them beside the paper's component ablation
-            at ``protocol['ratios']``.
+            at ``protocol['ratios']``, and those with a control beside their paired difference to it.
 
     Returns:
-        Paths written: ``json``, ``markdown``, ``plots``; and ``paper_table``, the Markdown lines of the table
-        beside the paper's ablation (empty without ``methods``).
+        Paths written: ``json``, ``markdown``, ``plots``; and ``paper_table`` and ``steps_table``, the Markdown
+        lines of the table beside the paper's ablation and of the differences to the controls (empty without
+        ``methods``).
     """
     summary = summarize(results, class_names, baseline)
     notes = [
@@ -288,5 +343,6 @@ def write_protocol_outputs(results: List[dict],
     plots = plot_protocol_curves(results, out_dir)
     write_json_atomic(json_path, dict(protocol=protocol, summary=summary, runs=results), indent=2)
     paper_table = paper_ablation_table(summary, methods, protocol['ratios']) if methods else []
-    write_text_atomic(md_path, markdown_report(summary, class_names, title, notes, paper_table))
-    return dict(json=json_path, markdown=md_path, plots=plots, paper_table=paper_table)
+    steps_table = control_table(summary, methods, protocol['ratios'])
+    write_text_atomic(md_path, markdown_report(summary, class_names, title, notes, (steps_table, paper_table)))
+    return dict(json=json_path, markdown=md_path, plots=plots, paper_table=paper_table, steps_table=steps_table)
