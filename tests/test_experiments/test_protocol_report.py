@@ -5,7 +5,7 @@ import pytest
 
 from projects.SemiBEVSeg.semibevseg.experiments import PROTOCOL_METHODS, ProtocolMethod
 from projects.SemiBEVSeg.semibevseg.experiments.protocol_report import (control_table, markdown_report,
-                                                                        paper_ablation_table, summarize)
+                                                                        paper_ablation_table, summarize, training_table)
 
 CLASSES = ('drivable_area', 'car')
 
@@ -134,3 +134,55 @@ def test_each_method_stands_beside_its_paired_difference_to_its_control() -> Non
 def test_a_control_without_its_step_is_refused() -> None:
     with pytest.raises(ValueError, match="method 'half': a control needs the step"):
         ProtocolMethod(name='half', config='half.py', description='', control='sup-only')
+
+
+def test_every_run_shows_its_validation_curve_and_last_interval() -> None:
+    """The last interval's gain and supervised loss are what say whether a run's curve had flattened."""
+    teacher = dict(
+        _result('semibevseg', 0, 0.19, 'float32'),
+        evaluated='teacher',
+        best_val=dict(iter=800, selected_on='teacher/mIoU', test={}),
+        curves=dict(
+            validation=[
+                {
+                    'iter': 400,
+                    'teacher/mIoU': 0.10,
+                    'student/mIoU': 0.2
+                },
+                {
+                    'iter': 800,
+                    'teacher/mIoU': 0.125,
+                    'student/mIoU': 0.3
+                },
+                {
+                    'iter': 1200,
+                    'teacher/mIoU': 0.12,
+                    'student/mIoU': 0.4
+                },
+            ],
+            # Only the losses after iteration 800 up to 1200 are the last interval's.
+            supervised_loss=[{
+                'iter': 800,
+                'supervised_loss': 5.0
+            }, {
+                'iter': 810,
+                'supervised_loss': 0.8
+            }, {
+                'iter': 1200,
+                'supervised_loss': 0.9
+            }, {
+                'iter': 1210,
+                'supervised_loss': 7.0
+            }],
+            seconds_per_iter=2.184))
+    untrained = dict(
+        _result('sup-only', 0, 0.2),
+        best_val=dict(selected_on='mIoU', test={}),
+        curves=dict(validation=[{
+            'iter': 400,
+            'mIoU': 0.07
+        }], supervised_loss=[]))
+    lines = training_table([teacher, untrained])
+    assert lines[-2] == '| semibevseg_0.1_seed0 | teacher | 10.00, 12.50, 12.00 | -0.50 | 0.850 | 2.18 | 800 |'
+    assert lines[-1] == '| sup-only_0.1_seed0 | network | 7.00 | - | - | - | - |'
+    assert training_table([]) == []

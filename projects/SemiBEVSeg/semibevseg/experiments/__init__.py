@@ -4,7 +4,7 @@ from .protocol import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT
                        RUN_RECORD, ProtocolError, ProtocolMethod, ProtocolRun, RunOverrides, build_grid, check_world,
                        config_fingerprint, execute_run, run_config, run_state)
 from .protocol_report import (control_table, markdown_report, paired_difference, paper_ablation_table,
-                              plot_protocol_curves, summarize, write_protocol_outputs)
+                              plot_protocol_curves, summarize, training_table, write_protocol_outputs)
 from .results_document import DOCUMENT_TABLES, check_results_document, marked_table, write_results_document_table
 from .run_precision import recorded_precision, training_precision
 from .training_curves import (format_summary, load_scalars, logged_keys, miou_keys, plot_curves, plot_keys,
@@ -15,8 +15,8 @@ __all__ = [
     'DEFAULT_METHODS', 'DEFAULT_RATIOS', 'DEFAULT_SEEDS', 'PROTOCOL_METHODS', 'RESULT_FILE', 'RUN_RECORD',
     'ProtocolError', 'ProtocolMethod', 'ProtocolRun', 'RunOverrides', 'build_grid', 'check_world', 'config_fingerprint',
     'execute_run', 'run_config', 'run_state', 'control_table', 'markdown_report', 'paired_difference',
-    'paper_ablation_table', 'plot_protocol_curves', 'summarize', 'write_protocol_outputs', 'DOCUMENT_TABLES',
-    'check_results_document', 'marked_table', 'write_results_document_table', 'recorded_precision',
+    'paper_ablation_table', 'plot_protocol_curves', 'summarize', 'training_table', 'write_protocol_outputs',
+    'DOCUMENT_TABLES', 'check_results_document', 'marked_table', 'write_results_document_table', 'recorded_precision',
     'training_precision', 'format_summary', 'load_scalars', 'logged_keys', 'miou_keys', 'plot_curves', 'plot_keys',
     'scalar_files', 'supervised_loss', 'train_time_summary', 'unlabeled_loss_keys'
 ]

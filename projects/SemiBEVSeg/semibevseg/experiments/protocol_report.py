@@ -4,7 +4,8 @@ Numbers are test-scene IoUs of the final checkpoint (the protocol's result), wit
 checkpoint's beside them; mean and sample standard deviation over seeds per method and label ratio, and the
 paired per-seed differences to the baseline, and of each method to its control (the method it differs from by
 one step): same ratio, same seed (the same labeled images and init seed), and the same training precision (a
-bfloat16 run is never paired with a float32 one).
+bfloat16 run is never paired with a float32 one); and how every run trained (its validation curve and last
+interval), to tell whether it had flattened.
 """
 import math
 import os.path as osp
@@ -273,6 +274,48 @@ def markdown_report(summary: Dict,
     return '\n'.join(lines) + '\n'
 
 
+def training_table(results: List[dict]) -> List[str]:
+    """Markdown lines: how every run trained, so that whether its curve had flattened can be read off.
+
+    Per run: the validation mIoU of the evaluated network at every validation, its gain over the last
+    validation interval, the mean supervised loss over that interval, the median seconds per iteration and
+    the checkpoint selected on validation.
+
+    Args:
+        results: Per-run results (``execute_run``), in the table's order.
+
+    Returns:
+        The section's lines; none without results.
+    """
+    if not results:
+        return []
+    lines = [
+        '## Training: validation curves and the last interval', '',
+        'Validation mIoU (%) of the evaluated network at every validation; the last interval runs from the '
+        'second-to-last validation to the last.', '',
+        '| run | evaluated | validation mIoU along the run | last interval: gain | last interval: supervised loss '
+        '| s / iteration | best on validation (iteration) |', '| :--- | :--- | :--- | ---: | ---: | ---: | ---: |'
+    ]
+    for result in results:
+        key = result['best_val']['selected_on']
+        validation = [(point['iter'], point[key]) for point in result['curves']['validation']
+                      if point.get(key) is not None]
+        gain, loss = '-', '-'
+        if len(validation) > 1:
+            (start, before), (end, last) = validation[-2:]
+            gain = f'{100 * (last - before):+.2f}'
+            interval = [
+                point['supervised_loss'] for point in result['curves']['supervised_loss']
+                if start < point['iter'] <= end and point['supervised_loss'] is not None
+            ]
+            loss = f'{statistics.fmean(interval):.3f}' if interval else '-'
+        seconds = result['curves'].get('seconds_per_iter')
+        lines.append(f'| {result["run"]} | {result.get("evaluated") or "-"} | '
+                     f'{", ".join(f"{100 * value:.2f}" for _, value in validation) or "-"} | {gain} | {loss} | '
+                     f'{f"{seconds:.2f}" if seconds else "-"} | {result["best_val"].get("iter", "-")} |')
+    return lines
+
+
 def plot_protocol_curves(results: List[dict], out_dir: str) -> List[str]:
     """One PNG per label ratio: supervised loss and validation mIoU against iteration, per method and seed.
 
@@ -317,7 +360,8 @@ def write_protocol_outputs(results: List[dict],
                            protocol: Dict,
                            title: str,
                            methods: Sequence[ProtocolMethod] = ()) -> Dict[str, object]:
-    """Write ``results.json`` (every run + the summary), ``results.md`` and the curves into ``out_dir``.
+    """Write ``results.json`` (every run + the summary), ``results.md`` (with every run's training) and the
+    curves into ``out_dir``.
 
     Args:
         results: Per-run results of the finished runs.
@@ -344,5 +388,7 @@ def write_protocol_outputs(results: List[dict],
     write_json_atomic(json_path, dict(protocol=protocol, summary=summary, runs=results), indent=2)
     paper_table = paper_ablation_table(summary, methods, protocol['ratios']) if methods else []
     steps_table = control_table(summary, methods, protocol['ratios'])
-    write_text_atomic(md_path, markdown_report(summary, class_names, title, notes, (steps_table, paper_table)))
+    write_text_atomic(
+        md_path, markdown_report(summary, class_names, title, notes,
+                                 (steps_table, paper_table, training_table(results))))
     return dict(json=json_path, markdown=md_path, plots=plots, paper_table=paper_table, steps_table=steps_table)
