@@ -3,7 +3,7 @@
 Numbers are test-scene IoUs of the final checkpoint (the protocol's result), with the best-on-validation
 checkpoint's beside them; mean and sample standard deviation over seeds per method and label ratio, and the
 paired per-seed differences to the baseline, and of each method to its control (the method it differs from by
-one step): same ratio, same seed (the same labeled images and init seed), and the same training precision (a
+one step): same ratio (so the same labeled images), same seed, and the same training precision (a
 bfloat16 run is never paired with a float32 one); and how every run trained (its validation curve and last
 interval), to tell whether it had flattened.
 """
@@ -146,13 +146,13 @@ def control_table(summary: Dict, methods: Sequence[ProtocolMethod], ratios: Sequ
     if not with_control:
         return []
     cells = {(cell['method'], cell['ratio']): cell for cell in summary['cells']}
+    header = '| method | control | step | ' + ' | '.join(f'{100 * r:g} %: mean ± std | per seed' for r in ratios)
     lines = [
         "## What each step adds: paired per-seed difference to the method's control (test mIoU, points)", '',
-        'Each method differs from its control by one step. A pair shares the seed, so the labeled images and the '
-        'initialisation; a Mean Teacher draws its labeled batches through another sampler than a supervised '
-        'run, so a pair of the two kinds does not share the data order, and only more seeds shrink that part.', '',
-        '| method | control | step | ' + ' | '.join(f'{100 * r:g} %: mean ± std | per seed' for r in ratios) + ' |',
-        '| :--- | :--- | :--- |' + ' ---: | :--- |' * len(ratios)
+        'Each method differs from its control by one step. Every run of a ratio trains on the same labeled images '
+        'and a pair shares the seed; a Mean Teacher draws its labeled batches through another sampler than a '
+        'supervised run, so a pair of the two kinds does not share the data order, and only more seeds shrink '
+        'that part.', '', header + ' |', '| :--- | :--- | :--- |' + ' ---: | :--- |' * len(ratios)
     ]
     for method in with_control:
         row = [method.name, method.control, method.step]
