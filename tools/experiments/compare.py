@@ -182,8 +182,8 @@ def write_report(results: List[dict], work_dir: str, protocol: dict, results_doc
     methods = [PROTOCOL_METHODS[name] for name in protocol['methods']]
     outputs = write_protocol_outputs(results, work_dir, BEV_CLASSES, BASELINE_METHOD, protocol, title, methods)
     if results_doc:
-        for name, lines in zip(DOCUMENT_TABLES, (outputs['paper_table'], outputs['steps_table'])):
-            if write_results_document_table(results_doc, lines, name):
+        for name, output in DOCUMENT_TABLES.items():
+            if write_results_document_table(results_doc, outputs[output], name):
                 print(f'[protocol] {results_doc}: its {name} updated')
     return outputs
 

@@ -37,6 +37,10 @@ def _metric(result: dict, checkpoint: str, key: str) -> Optional[float]:
     return test.get(key)
 
 
+def _by_method_ratio(cells: List[Dict]) -> Dict[tuple, Dict]:
+    return {(cell['method'], cell['ratio']): cell for cell in cells}
+
+
 def summarize(results: List[dict], class_names: Sequence[str], baseline: str) -> Dict:
     """Per (method, ratio): mean / std of the test mIoU and per-class IoU over seeds, paired differences.
 
@@ -79,7 +83,7 @@ def summarize(results: List[dict], class_names: Sequence[str], baseline: str) ->
                     for name in class_names
                 })
             cells.append(cell)
-    by_method_ratio = {(cell['method'], cell['ratio']): cell for cell in cells}
+    by_method_ratio = _by_method_ratio(cells)
     for cell in cells:
         base = by_method_ratio.get((baseline, cell['ratio']))
         if cell['method'] != baseline and base:
@@ -145,7 +149,7 @@ def control_table(summary: Dict, methods: Sequence[ProtocolMethod], ratios: Sequ
     with_control = [method for method in methods if method.control]
     if not with_control:
         return []
-    cells = {(cell['method'], cell['ratio']): cell for cell in summary['cells']}
+    cells = _by_method_ratio(summary['cells'])
     header = '| method | control | step | ' + ' | '.join(f'{100 * r:g} %: mean ± std | per seed' for r in ratios)
     lines = [
         "## What each step adds: paired per-seed difference to the method's control (test mIoU, points)", '',
@@ -176,7 +180,7 @@ def paper_ablation_table(summary: Dict, methods: Sequence[ProtocolMethod], ratio
         methods: The grid's methods, in the table's order.
         ratios: Label ratios, one group of columns each.
     """
-    cells = {(cell['method'], cell['ratio']): cell for cell in summary['cells']}
+    cells = _by_method_ratio(summary['cells'])
     baseline = summary['baseline']
     paper_baseline = PAPER_COMPONENT_ABLATION[('L_sup', )]
     lines = [
@@ -219,7 +223,7 @@ def markdown_report(summary: Dict,
     if notes:
         lines.append('')
     ratios = summary['ratios']
-    cells = {(cell['method'], cell['ratio']): cell for cell in summary['cells']}
+    cells = _by_method_ratio(summary['cells'])
     header = '| method | evaluated | precision | ' + ' | '.join(f'{100 * r:g} % labels' for r in ratios) + ' |'
     lines += [
         '## Test mIoU (%), final checkpoint, mean ± std over seeds', '', header,

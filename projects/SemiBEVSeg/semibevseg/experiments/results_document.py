@@ -11,8 +11,9 @@ from typing import Sequence
 from ..fileio import write_text_atomic
 from .protocol import ProtocolError
 
-# The report's tables a results document carries: beside the paper's ablation, and what each step adds.
-DOCUMENT_TABLES = ('protocol-table', 'protocol-steps-table')
+# The report's tables a results document carries, marker name -> key of ``write_protocol_outputs``' return:
+# beside the paper's ablation, and what each step adds.
+DOCUMENT_TABLES = {'protocol-table': 'paper_table', 'protocol-steps-table': 'steps_table'}
 
 
 def _table_block(name: str) -> re.Pattern[str]:
