@@ -66,8 +66,8 @@ def test_protocol_tables_are_the_committed_results(name: str, table: Callable) -
     block = marked_table(RESULTS.read_text(), 'docs/results.md', name)
     with open(REPO_ROOT / 'results' / 'protocol' / 'results.json') as stream:
         runs = json.load(stream)['runs']
-    summary = summarize(runs, BEV_CLASSES, BASELINE_METHOD)
     methods = [PROTOCOL_METHODS[method] for method in DEFAULT_METHODS]
+    summary = summarize(runs, BEV_CLASSES, BASELINE_METHOD, methods)
     expected = [line for line in table(summary, methods, DEFAULT_RATIOS) if line.startswith('|')]
     assert expected and block.splitlines() == expected, (
         f'the {name} of docs/results.md is not that of results/protocol/results.json: write it with '

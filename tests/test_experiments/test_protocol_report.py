@@ -112,7 +112,15 @@ def test_each_method_stands_beside_its_paired_difference_to_its_control() -> Non
         _result('semibevseg', 0, 0.19, 'float32'),
         _result('mean-teacher', 0, 0.30, 'float32', ratio=0.05)
     ]
-    summary = summarize(results, CLASSES, 'sup-only')
+    summary = summarize(results, CLASSES, 'sup-only', list(PROTOCOL_METHODS.values()))
+    cells = {(cell['method'], cell['ratio']): cell for cell in summary['cells']}
+    # results.json holds what the table prints: the difference to the control, beside the one to sup-only.
+    ema = cells[('sup-only-cr-ema', 0.1)]
+    assert ema['control_difference']['baseline'] == 'sup-only-cr'
+    assert ema['control_difference']['per_seed'] == pytest.approx({'0': 0.005})
+    assert ema['paired_difference']['per_seed'] == pytest.approx({'0': -0.005})
+    assert 'control_difference' not in cells[('sup-only', 0.1)]
+    assert 'control_difference' not in cells[('mean-teacher', 0.05)]
     lines = control_table(summary, list(PROTOCOL_METHODS.values()), [0.05, 0.1])
     rows = {
         line.split('|')[1].strip(): line

@@ -41,27 +41,32 @@ def _by_method_ratio(cells: List[Dict]) -> Dict[tuple, Dict]:
     return {(cell['method'], cell['ratio']): cell for cell in cells}
 
 
-def summarize(results: List[dict], class_names: Sequence[str], baseline: str) -> Dict:
+def summarize(results: List[dict], class_names: Sequence[str], baseline: str,
+              methods: Sequence[ProtocolMethod] = ()) -> Dict:
     """Per (method, ratio): mean / std of the test mIoU and per-class IoU over seeds, paired differences.
 
     Args:
         results: Per-run results (``execute_run``).
         class_names: The BEV classes, for the ``IoU_<class>`` keys.
         baseline: Method the paired differences are taken to.
+        methods: The grid's methods, for their controls (``ProtocolMethod.control``).
 
     Returns:
         ``{'cells': [...], 'methods': [...], 'ratios': [...]}``; every cell holds ``method``, ``ratio``,
         ``seeds``, ``mIoU`` and ``best_val_mIoU`` (mean / std / n), ``per_seed`` mIoU, ``IoU`` per class
-        (mean / std / n) and, for methods other than the baseline, ``paired_difference`` (per seed and
-        mean / std over the seeds both have).
+        (mean / std / n); for methods other than the baseline, ``paired_difference`` (per seed and
+        mean / std over the seeds both have); and for a method of ``methods`` whose control has runs at that
+        ratio, ``control_difference`` (the same, to the control), so that results.json holds every number
+        the report prints.
     """
-    methods = list(dict.fromkeys(result['method'] for result in results))
+    controls = {method.name: method.control for method in methods if method.control}
+    method_names = list(dict.fromkeys(result['method'] for result in results))
     ratios = sorted({result['ratio'] for result in results})
     by_cell: Dict[tuple, Dict[int, dict]] = {}
     for result in results:
         by_cell.setdefault((result['method'], result['ratio']), {})[result['seed']] = result
     cells = []
-    for method in methods:
+    for method in method_names:
         for ratio in ratios:
             runs = by_cell.get((method, ratio))
             if not runs:
@@ -88,7 +93,10 @@ def summarize(results: List[dict], class_names: Sequence[str], baseline: str) ->
         base = by_method_ratio.get((baseline, cell['ratio']))
         if cell['method'] != baseline and base:
             cell['paired_difference'] = paired_difference(cell, base)
-    return dict(cells=cells, methods=methods, ratios=ratios, baseline=baseline)
+        control = by_method_ratio.get((controls.get(cell['method']), cell['ratio']))
+        if control:
+            cell['control_difference'] = paired_difference(cell, control)
+    return dict(cells=cells, methods=method_names, ratios=ratios, baseline=baseline)
 
 
 def paired_difference(cell: Dict, other: Dict) -> Dict:
@@ -139,7 +147,7 @@ def control_table(summary: Dict, methods: Sequence[ProtocolMethod], ratios: Sequ
     """Markdown lines: every method with a control beside its paired difference to it, what its step adds.
 
     Args:
-        summary: ``summarize``'s output.
+        summary: ``summarize``'s output for these ``methods`` (its cells' ``control_difference``).
         methods: The grid's methods, in the table's order; those without a control are left out.
         ratios: Label ratios, two columns each (mean ± std (n), per seed); '-' until both have a result.
 
@@ -161,8 +169,7 @@ def control_table(summary: Dict, methods: Sequence[ProtocolMethod], ratios: Sequ
     for method in with_control:
         row = [method.name, method.control, method.step]
         for ratio in ratios:
-            cell, control = cells.get((method.name, ratio)), cells.get((method.control, ratio))
-            difference = paired_difference(cell, control) if cell and control else None
+            difference = (cells.get((method.name, ratio)) or {}).get('control_difference')
             row += [_pct_with_n(difference, signed=True), _per_seed_text(difference)] if difference else ['-', '-']
         lines.append('| ' + ' | '.join(row) + ' |')
     return lines
@@ -382,7 +389,7 @@ def write_protocol_outputs(results: List[dict],
         lines of the table beside the paper's ablation and of the differences to the controls (empty without
         ``methods``).
     """
-    summary = summarize(results, class_names, baseline)
+    summary = summarize(results, class_names, baseline, methods)
     notes = [
         f'{len(results)} runs; numbers on the test scenes, which nothing is selected on; the best checkpoint '
         'is selected on the validation scenes.', f'Command: `{protocol.get("command", "")}`'
