@@ -38,6 +38,10 @@ def test_cells_hold_mean_and_sample_std_over_seeds_and_per_seed_pairs() -> None:
     difference = method['paired_difference']
     assert difference['per_seed'] == pytest.approx({'0': 0.03, '1': 0.01})
     assert difference['mean'] == pytest.approx(0.02) and difference['n'] == 2
+    # Paired t interval, 1 degree of freedom: 0.02 +- 12.706 * 0.01414 / sqrt(2).
+    assert difference['ci95'] == pytest.approx([0.02 - 0.12706, 0.02 + 0.12706], abs=1e-5)
+    assert '| semibevseg | +2.00 ± 1.41 | -10.71 to +14.71 | 0: +3.00, 1: +1.00 |' in markdown_report(
+        summary, CLASSES, 'protocol')
 
 
 def test_runs_of_another_precision_are_never_paired_and_the_table_says_so() -> None:
@@ -127,13 +131,16 @@ def test_each_method_stands_beside_its_paired_difference_to_its_control() -> Non
         for line in lines if line.split('|')[1:2] != [] and line.split('|')[1].strip() in PROTOCOL_METHODS
     }
     assert list(rows) == [name for name in PROTOCOL_METHODS if name != 'sup-only']
-    assert rows['sup-only-cr'] == ('| sup-only-cr | sup-only | conjoint rotation | - | - | +0.00 ± 1.41 (n=2) | '
-                                   '0: -1.00, 1: +1.00 |')
-    # Against sup-only + CR, not sup-only; the bfloat16 seed is named, not paired.
-    assert rows['sup-only-cr-ema'].endswith('| - | - | +0.50 (n=1) | 0: +0.50, 1: other precision |')
-    assert rows['semibevseg'].endswith('| - | - | +1.50 (n=1) | 0: +1.50 |')
+    # Two pairs: the t interval has 1 degree of freedom, t = 12.71, times std / sqrt(2) = 1.41 / 1.41.
+    assert rows['sup-only-cr'] == ('| sup-only-cr | sup-only | conjoint rotation | - | - | - | +0.00 ± 1.41 (n=2) | '
+                                   '-12.71 to +12.71 | 0: -1.00, 1: +1.00 |')
+    assert cells[('sup-only-cr', 0.1)]['control_difference']['ci95'] == pytest.approx([-0.1271, 0.1271], abs=1e-4)
+    # Against sup-only + CR, not sup-only; the bfloat16 seed is named, not paired; one pair has no interval.
+    assert rows['sup-only-cr-ema'].endswith('| - | - | - | +0.50 (n=1) | - | 0: +0.50, 1: other precision |')
+    assert ema['control_difference']['ci95'] is None
+    assert rows['semibevseg'].endswith('| - | - | - | +1.50 (n=1) | - | 0: +1.50 |')
     # No control run at that ratio: nothing to pair.
-    assert rows['mean-teacher'].endswith('| - | - | - | - |')
+    assert rows['mean-teacher'].endswith('| - | - | - | - | - | - |')
     assert control_table(summary, [PROTOCOL_METHODS['sup-only']], [0.1]) == []
     table = markdown_report(summary, CLASSES, 'protocol', tables=[lines])
     assert table.index('What each step adds') > table.index('Paired per-seed difference')

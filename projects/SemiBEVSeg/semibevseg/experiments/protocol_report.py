@@ -16,6 +16,7 @@ import matplotlib
 
 matplotlib.use('Agg')  # files only; no display on servers or CI
 from matplotlib.figure import Figure  # noqa: E402
+from scipy import stats as scipy_stats  # noqa: E402
 
 from ..datasets.converters import label_ratio_name  # noqa: E402
 from ..fileio import write_figure_atomic, write_json_atomic, write_text_atomic  # noqa: E402
@@ -106,8 +107,10 @@ def paired_difference(cell: Dict, other: Dict) -> Dict:
     another precision are listed instead.
 
     Returns:
-        ``baseline`` (the other cell's method), ``per_seed`` differences, ``not_paired_other_precision`` (seeds)
-        and mean / std / n over the paired seeds.
+        ``baseline`` (the other cell's method), ``per_seed`` differences, ``not_paired_other_precision`` (seeds),
+        mean / std / n over the paired seeds and ``ci95``, the paired t interval of the mean ([low, high];
+        None below two pairs): with three seeds its half-width is 2.48 standard deviations of the differences,
+        which is what a mean difference has to be read against.
     """
     differences, other_precision = {}, []
     for seed in map(str, cell['seeds']):
@@ -118,11 +121,22 @@ def paired_difference(cell: Dict, other: Dict) -> Dict:
             other_precision.append(int(seed))
             continue
         differences[seed] = ours - theirs
+    summary = _mean_std(list(differences.values()))
+    ci95 = None
+    if summary['n'] > 1:
+        half_width = scipy_stats.t.ppf(0.975, summary['n'] - 1) * summary['std'] / math.sqrt(summary['n'])
+        ci95 = [summary['mean'] - half_width, summary['mean'] + half_width]
     return dict(
         baseline=other['method'],
         per_seed=differences,
         not_paired_other_precision=other_precision,
-        **_mean_std(list(differences.values())))
+        ci95=ci95,
+        **summary)
+
+
+def _interval_text(difference: Dict) -> str:
+    interval = difference.get('ci95')
+    return '-' if interval is None else f'{100 * interval[0]:+.2f} to {100 * interval[1]:+.2f}'
 
 
 def _pct(stats: Dict[str, Optional[float]], signed: bool = False) -> str:
@@ -158,19 +172,23 @@ def control_table(summary: Dict, methods: Sequence[ProtocolMethod], ratios: Sequ
     if not with_control:
         return []
     cells = _by_method_ratio(summary['cells'])
-    header = '| method | control | step | ' + ' | '.join(f'{100 * r:g} %: mean ± std | per seed' for r in ratios)
+    header = '| method | control | step | ' + ' | '.join(f'{100 * r:g} %: mean ± std | 95 % CI | per seed'
+                                                         for r in ratios)
     lines = [
         "## What each step adds: paired per-seed difference to the method's control (test mIoU, points)", '',
         'Each method differs from its control by one step. Every run of a ratio trains on the same labeled images '
         'and a pair shares the seed; a Mean Teacher draws its labeled batches through another sampler than a '
         'supervised run, so a pair of the two kinds does not share the data order, and only more seeds shrink '
-        'that part.', '', header + ' |', '| :--- | :--- | :--- |' + ' ---: | :--- |' * len(ratios)
+        'that part. The 95 % CI is the paired t interval of the mean over the seeds (n - 1 degrees of freedom).', '',
+        header + ' |', '| :--- | :--- | :--- |' + ' ---: | ---: | :--- |' * len(ratios)
     ]
     for method in with_control:
         row = [method.name, method.control, method.step]
         for ratio in ratios:
             difference = (cells.get((method.name, ratio)) or {}).get('control_difference')
-            row += [_pct_with_n(difference, signed=True), _per_seed_text(difference)] if difference else ['-', '-']
+            row += ([_pct_with_n(difference, signed=True),
+                     _interval_text(difference),
+                     _per_seed_text(difference)] if difference else ['-'] * 3)
         lines.append('| ' + ' | '.join(row) + ' |')
     return lines
 
@@ -249,8 +267,8 @@ def markdown_report(summary: Dict,
         lines.append(f'| {method} | {evaluated} | {", ".join(precisions)} | ' + ' | '.join(row) + ' |')
     lines += [
         '', f'## Paired per-seed difference to {summary["baseline"]} (test mIoU, points)', '',
-        '| method | ' + ' | '.join(f'{100 * r:g} %: mean ± std | per seed' for r in ratios) + ' |',
-        '| :--- |' + ' ---: | :--- |' * len(ratios)
+        '| method | ' + ' | '.join(f'{100 * r:g} %: mean ± std | 95 % CI | per seed' for r in ratios) + ' |',
+        '| :--- |' + ' ---: | ---: | :--- |' * len(ratios)
     ]
     for method in summary['methods']:
         if method == summary['baseline']:
@@ -259,9 +277,9 @@ def markdown_report(summary: Dict,
         for ratio in ratios:
             difference = (cells.get((method, ratio)) or {}).get('paired_difference')
             if not difference:
-                row += ['-', '-']
+                row += ['-'] * 3
                 continue
-            row += [_pct(difference, signed=True), _per_seed_text(difference)]
+            row += [_pct(difference, signed=True), _interval_text(difference), _per_seed_text(difference)]
         lines.append(f'| {method} | ' + ' | '.join(row) + ' |')
     for table in tables:
         if table:
