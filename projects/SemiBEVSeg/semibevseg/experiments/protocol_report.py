@@ -4,8 +4,8 @@ Numbers are test-scene IoUs of the final checkpoint (the protocol's result), wit
 checkpoint's beside them; mean and sample standard deviation over seeds per method and label ratio, and the
 paired per-seed differences to the baseline, and of each method to its control (the method it differs from by
 one step): same ratio (so the same labeled images), same seed, and the same training precision (a
-bfloat16 run is never paired with a float32 one); and how every run trained (its validation curve and last
-interval), to tell whether it had flattened.
+bfloat16 run is never paired with a float32 one), each with its paired t interval; and how every run trained
+(its validation curve and last interval), to tell whether it had flattened.
 """
 import math
 import os.path as osp
@@ -163,7 +163,8 @@ def control_table(summary: Dict, methods: Sequence[ProtocolMethod], ratios: Sequ
     Args:
         summary: ``summarize``'s output for these ``methods`` (its cells' ``control_difference``).
         methods: The grid's methods, in the table's order; those without a control are left out.
-        ratios: Label ratios, two columns each (mean ± std (n), per seed); '-' until both have a result.
+        ratios: Label ratios, three columns each (mean ± std (n), 95 % interval, per seed); '-' until both have
+            a result.
 
     Returns:
         The section's lines; none when no method has a control.
