@@ -208,6 +208,32 @@ def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, t
     assert 'holds a run of another config' in message
 
 
+def test_report_of_one_run_keeps_the_runs_finished_beside_it(three_way_world: str, tmp_path: Path, capsys) -> None:
+    work_dir = str(tmp_path / 'protocol')
+    argv = ['--methods', 'sup-only', '--ratios', '0.05', '--data-root', three_way_world, '--work-dir', work_dir, *SMOKE]
+    compare.main([*argv, '--seeds', '0'])
+    capsys.readouterr()
+
+    # Training seed 1 alone rewrites the report with seed 0 in it, not without it.
+    compare.main([*argv, '--seeds', '1'])
+    out = capsys.readouterr().out
+    assert f'the report also covers the 1 runs finished in {work_dir} outside this grid: sup-only_0.05_seed0' in out
+    with open(osp.join(work_dir, 'results.json')) as stream:
+        report = json.load(stream)
+    assert [run['run'] for run in report['runs']] == ['sup-only_0.05_seed0', 'sup-only_0.05_seed1']
+    assert report['protocol']['seeds'] == [0, 1] and report['summary']['cells'][0]['mIoU']['n'] == 2
+
+    # Runs of another schedule are named and left out: a report never mixes two configs.
+    other_schedule = [arg if arg != '4' else '6' for arg in argv]
+    compare.main([*other_schedule, '--seeds', '2', '--report-only'])
+    out = capsys.readouterr().out
+    for run in ('sup-only_0.05_seed0', 'sup-only_0.05_seed1'):
+        assert f'not in the report: {osp.join(work_dir, run)} holds a run of another config' in out
+    assert 'no finished run' in out
+    with open(osp.join(work_dir, 'results.json')) as stream:
+        assert len(json.load(stream)['runs']) == 2
+
+
 def test_started_run_of_another_precision_restarts_recorded_in_this_one(three_way_world: str, tmp_path: Path,
                                                                         monkeypatch: pytest.MonkeyPatch,
                                                                         capsys) -> None:

@@ -8,6 +8,8 @@ a work dir holding another config's run is refused. After every trained run and 
 rewritten: <work-dir>/results.json (every run: per-class test IoU of both checkpoints, validation and loss
 curves), results.md (mean ± std over seeds, paired per-seed differences to sup-only, per-class IoU) and
 curves_<ratio>.png; with --results-doc, the table beside the paper's ablation also goes into that document.
+The report covers every run finished in <work-dir> whose config this call would build (the same world,
+schedule and subsets), also runs outside the grid asked for: a call for one run never drops the others.
 
 Examples:
     # the whole grid (4 methods x 2 ratios x 3 seeds) on the protocol's world
@@ -30,9 +32,9 @@ from typing import List, Optional, Sequence
 from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS,
                                                         DOCUMENT_TABLES, PROTOCOL_METHODS, RESULT_FILE, ProtocolError,
                                                         RunOverrides, build_grid, check_results_document, check_world,
-                                                        config_fingerprint, execute_run, recorded_precision, run_config,
-                                                        run_state, training_precision, write_protocol_outputs,
-                                                        write_results_document_table)
+                                                        config_fingerprint, execute_run, finished_runs_outside,
+                                                        recorded_precision, run_config, run_state, training_precision,
+                                                        write_protocol_outputs, write_results_document_table)
 from projects.SemiBEVSeg.semibevseg.structures import BEV_CLASSES
 
 # The protocol's configs (configs/experiments/protocol/) are found relative to the repository.
@@ -133,16 +135,27 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
     print('[protocol] this machine trains the grid\'s configs in ' +
           ', '.join(sorted({training_precision(cfg)[1]
                             for cfg in configs.values()})))
+    outside, left_out = finished_runs_outside(runs, args.work_dir, REPO_ROOT, overrides)
+    for reason in left_out:
+        print(f'[protocol] not in the report: {reason}')
+    if outside:
+        print(f'[protocol] the report also covers the {len(outside)} runs finished in {args.work_dir} outside this '
+              'grid: ' + ', '.join(run.name for run, _ in outside))
     if args.dry_run:
         for run in runs:
             precision = recorded_precision(configs[run.name].work_dir) if states[run.name] != 'new' else None
             print(
                 f'  {run.name:<32} {states[run.name]:<9} {precision or "-":<9} {run.method.config_path(run.ratio, "")}')
         return {}
+    # The report's grid: this call's, widened by the finished runs outside it.
+    added_methods = {run.method.name for run, _ in outside} - set(args.methods)
+    report_methods = [*args.methods, *(name for name in PROTOCOL_METHODS if name in added_methods)]
+    report_ratios = sorted({*args.ratios, *(run.ratio for run, _ in outside)})
+    report_seeds = sorted({*args.seeds, *(run.seed for run, _ in outside)})
     protocol = dict(
-        methods=args.methods,
-        ratios=args.ratios,
-        seeds=args.seeds,
+        methods=report_methods,
+        ratios=report_ratios,
+        seeds=report_seeds,
         data_root=args.data_root,
         work_dir=args.work_dir,
         iters=args.iters,
@@ -152,6 +165,13 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
         images=counts,
         command='python tools/experiments/compare.py ' + ' '.join(shlex.quote(a) for a in argv))
     results, trained, started = [], 0, time.perf_counter()
+    outside_results = [execute_run(run, cfg, log=lambda message: None) for run, cfg in outside]
+
+    def reported() -> List[dict]:
+        return sorted(
+            results + outside_results,
+            key=lambda result: (report_methods.index(result['method']), result['ratio'], result['seed']))
+
     for index, run in enumerate(runs, 1):
         finished = states[run.name] == 'finished'
         if not finished and (args.report_only or (args.max_runs is not None and trained >= args.max_runs)):
@@ -161,11 +181,11 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
         results.append(execute_run(run, configs[run.name]))
         if not finished:
             trained += 1
-            write_report(results, args.work_dir, protocol, args.results_doc)  # so far, after every trained run
-    if not results:
+            write_report(reported(), args.work_dir, protocol, args.results_doc)  # so far, after every trained run
+    if not results and not outside_results:
         print(f'[protocol] no finished run in {args.work_dir} yet (a run is finished when its {RESULT_FILE} exists)')
         return {}
-    outputs = write_report(results, args.work_dir, protocol, args.results_doc)
+    outputs = write_report(reported(), args.work_dir, protocol, args.results_doc)
     missing = len(runs) - len(results)
     print(f'[protocol] {len(results)} of {len(runs)} runs finished' + (f' ({missing} to go: run the same command '
                                                                        'again)' if missing else '') +

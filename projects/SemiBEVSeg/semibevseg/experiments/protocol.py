@@ -382,6 +382,48 @@ def run_state(cfg: Config, fingerprint: str) -> str:
     return 'started' if osp.isfile(osp.join(work_dir, RUN_RECORD)) else 'new'
 
 
+def finished_runs_outside(
+        grid: Sequence[ProtocolRun],
+        protocol_dir: str,
+        config_root: str,
+        overrides: RunOverrides,
+        known: Dict[str, ProtocolMethod] = None) -> Tuple[List[Tuple[ProtocolRun, Config]], List[str]]:
+    """The finished runs of ``protocol_dir`` that ``grid`` does not name, so that the report of a call for a
+    part of the grid still covers every run finished there, instead of rewriting it without them.
+
+    A run counts only if its config, built with ``overrides`` (the same world, schedule and subsets as this
+    call), has the fingerprint it was recorded with: a report never mixes runs of two configs.
+
+    Returns:
+        The runs with their configs, in folder order; and, per finished run left out, why (the folder named).
+    """
+    known = PROTOCOL_METHODS if known is None else known
+    in_grid = {run.name for run in grid}
+    included, left_out = [], []
+    for record_path in sorted(glob.glob(osp.join(protocol_dir, '*', RUN_RECORD))):
+        work_dir = osp.dirname(record_path)
+        if osp.basename(work_dir) in in_grid or not osp.isfile(osp.join(work_dir, RESULT_FILE)):
+            continue
+        with open(record_path) as stream:
+            record = json.load(stream)
+        method = known.get(record.get('method'))
+        if method is None:
+            left_out.append(f'{work_dir}: method {record.get("method")!r} is not one of {", ".join(known)}')
+            continue
+        run = ProtocolRun(method, float(record['ratio']), int(record['seed']))
+        if not osp.isfile(method.config_path(run.ratio, config_root)):
+            left_out.append(f'{work_dir}: {method.config_path(run.ratio, config_root)} does not exist')
+            continue
+        try:
+            cfg = run_config(run, config_root, work_dir, overrides)
+            run_state(cfg, config_fingerprint(cfg))
+        except ProtocolError as error:
+            left_out.append(str(error))
+            continue
+        included.append((run, cfg))
+    return included, left_out
+
+
 def _build_runner(cfg: Config):
     from mmengine.registry import RUNNERS
     from mmengine.runner import Runner
