@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from projects.SemiBEVSeg.semibevseg.experiments import (PROTOCOL_METHODS, RESULT_FILE, RUN_RECORD, ProtocolError,
-                                                        ProtocolRun, RunOverrides, marked_table, run_config, run_state)
+                                                        ProtocolRun, RunOverrides, marked_table, run_config, run_state,
+                                                        training_precision)
 
 REPO_ROOT = osp.abspath(osp.join(osp.dirname(__file__), '..', '..'))
 sys.path.insert(0, osp.join(REPO_ROOT, 'tools', 'experiments'))
@@ -25,6 +26,14 @@ def _fake_world(root: Path, files=('train', 'val', 'test', 'train_labeled-0.1', 
         with open(root / f'semibevseg_infos_{name}.json', 'w') as stream:
             json.dump(dict(metainfo=dict(split=name.split('_')[0]), data_list=[dict(sample_data_token='x')]), stream)
     return str(root)
+
+
+def _precision_here(world: str, work_dir: str) -> str:
+    """The precision sup-only's protocol config trains in on this machine (its optim wrapper pins float32, so
+    a CPU with bfloat16 support must not change what a run records)."""
+    run = ProtocolRun(PROTOCOL_METHODS['sup-only'], 0.05, 0)
+    overrides = RunOverrides(data_root=world, max_iters=4, val_interval=2, val_samples=2, test_samples=2)
+    return training_precision(run_config(run, REPO_ROOT, work_dir, overrides))[0]
 
 
 def _error(argv) -> str:
@@ -142,10 +151,9 @@ def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, t
     assert osp.isfile(osp.join(run_dir, 'iter_2.pth')) and not osp.exists(osp.join(run_dir, 'iter_4.pth'))
     assert not osp.exists(osp.join(run_dir, RESULT_FILE)) and not osp.exists(osp.join(work_dir, 'results.json'))
 
-    # The run records the precision it trains in here (dtype 'auto'); a machine that would continue it in
-    # another precision is refused, and the run is left as it was.
-    from projects.SemiBEVSeg.semibevseg.engine.mixed_precision_optim_wrapper import cpu_bfloat16_support
-    here = 'bfloat16' if cpu_bfloat16_support()[0] else 'float32'
+    # The run records the precision it trains in here; a machine that would continue it in another precision is
+    # refused, and the run is left as it was.
+    here = _precision_here(three_way_world, run_dir)
     record_path = osp.join(run_dir, RUN_RECORD)
     with open(record_path) as stream:
         record = json.load(stream)
@@ -239,7 +247,6 @@ def test_started_run_of_another_precision_restarts_recorded_in_this_one(three_wa
                                                                         capsys) -> None:
     from mmengine.runner import IterBasedTrainLoop
 
-    from projects.SemiBEVSeg.semibevseg.engine.mixed_precision_optim_wrapper import cpu_bfloat16_support
     work_dir = str(tmp_path / 'protocol')
     argv = [
         '--methods', 'sup-only', '--ratios', '0.05', '--seeds', '0', '--data-root', three_way_world, '--work-dir',
@@ -254,7 +261,7 @@ def test_started_run_of_another_precision_restarts_recorded_in_this_one(three_wa
     monkeypatch.setattr(IterBasedTrainLoop, 'run_iter', stopped_before_first_iteration)
     with pytest.raises(KeyboardInterrupt):
         compare.main(argv)
-    here = 'bfloat16' if cpu_bfloat16_support()[0] else 'float32'
+    here = _precision_here(three_way_world, osp.dirname(record_path))
     other = 'float32' if here == 'bfloat16' else 'bfloat16'
     with open(record_path) as stream:
         record = json.load(stream)
