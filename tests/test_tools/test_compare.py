@@ -28,12 +28,16 @@ def _fake_world(root: Path, files=('train', 'val', 'test', 'train_labeled-0.1', 
     return str(root)
 
 
+def _smoke_overrides(world: str) -> RunOverrides:
+    """What compare.py changes in a run's config when it is called with SMOKE on ``world``."""
+    return compare.run_overrides(compare.parse_args(['--data-root', world, *SMOKE]))
+
+
 def _precision_here(world: str, work_dir: str) -> str:
     """The precision sup-only's protocol config trains in on this machine (its optim wrapper pins float32, so
     a CPU with bfloat16 support must not change what a run records)."""
     run = ProtocolRun(PROTOCOL_METHODS['sup-only'], 0.05, 0)
-    overrides = RunOverrides(data_root=world, max_iters=4, val_interval=2, val_samples=2, test_samples=2)
-    return training_precision(run_config(run, REPO_ROOT, work_dir, overrides))[0]
+    return training_precision(run_config(run, REPO_ROOT, work_dir, _smoke_overrides(world)))[0]
 
 
 def _error(argv) -> str:
@@ -306,7 +310,6 @@ def test_ema_control_resumes_its_average_and_is_tested_on_it(three_way_world: st
     # The same checkpoint tested through sup-only-cr's config (no EMA hook, so its state_dict as it is).
     plain = run_config(
         ProtocolRun(PROTOCOL_METHODS['sup-only-cr'], 0.05, 0), REPO_ROOT, str(tmp_path / 'plain'),
-        RunOverrides(
-            data_root=three_way_world, max_iters=4, val_interval=2, val_samples=2, test_samples=2, num_workers=0))
+        _smoke_overrides(three_way_world))
     metrics = evaluate_checkpoint(plain, osp.join(run_dir, 'iter_4.pth'), str(tmp_path / 'plain'), 'plain-test')
     assert metrics['mIoU'] == result['final']['test']['mIoU']

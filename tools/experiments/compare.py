@@ -97,6 +97,17 @@ def parse_args(argv: Sequence[str] = None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def run_overrides(args: argparse.Namespace) -> RunOverrides:
+    """What the command line changes in every run's config."""
+    return RunOverrides(
+        data_root=args.data_root,
+        max_iters=args.iters,
+        val_interval=args.val_interval,
+        num_workers=args.num_workers,
+        val_samples=args.val_samples,
+        test_samples=args.test_samples)
+
+
 def main(argv: Sequence[str] = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
@@ -118,13 +129,7 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
     counts = check_world(args.data_root, args.ratios)
     if args.results_doc:
         check_results_document(args.results_doc)  # before any training, not after hours of it
-    overrides = RunOverrides(
-        data_root=args.data_root,
-        max_iters=args.iters,
-        val_interval=args.val_interval,
-        num_workers=args.num_workers,
-        val_samples=args.val_samples,
-        test_samples=args.test_samples)
+    overrides = run_overrides(args)
     configs = {run.name: run_config(run, REPO_ROOT, osp.join(args.work_dir, run.name), overrides) for run in runs}
     states = {run.name: run_state(configs[run.name], config_fingerprint(configs[run.name])) for run in runs}
     print(f'[protocol] {len(runs)} runs ({len(args.methods)} methods x {len(args.ratios)} ratios x '
