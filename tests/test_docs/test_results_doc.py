@@ -1,5 +1,5 @@
 """docs/results.md: every config it names exists, every paper number it quotes is marked as the paper's, and
-its protocol tables are the committed protocol results'."""
+its protocol tables, and the README's copy of them, are the committed protocol results'."""
 import json
 import re
 from pathlib import Path
@@ -60,16 +60,17 @@ def test_components_table_quotes_the_paper_reference_data() -> None:
     assert quoted == PAPER_COMPONENT_ABLATION
 
 
+@pytest.mark.parametrize('document', ['docs/results.md', 'README.md'])
 @pytest.mark.parametrize('name, table', [('protocol-table', paper_ablation_table),
                                          ('protocol-steps-table', control_table)])
-def test_protocol_tables_are_the_committed_results(name: str, table: Callable) -> None:
-    block = marked_table(RESULTS.read_text(), 'docs/results.md', name)
+def test_protocol_tables_are_the_committed_results(document: str, name: str, table: Callable) -> None:
+    block = marked_table((REPO_ROOT / document).read_text(), document, name)
     with open(REPO_ROOT / 'results' / 'protocol' / 'results.json') as stream:
         runs = json.load(stream)['runs']
     methods = [PROTOCOL_METHODS[method] for method in DEFAULT_METHODS]
     summary = summarize(runs, BEV_CLASSES, BASELINE_METHOD, methods)
     expected = [line for line in table(summary, methods, DEFAULT_RATIOS) if line.startswith('|')]
     assert expected and block.splitlines() == expected, (
-        f'the {name} of docs/results.md is not that of results/protocol/results.json: write it with '
+        f'the {name} of {document} is not that of results/protocol/results.json: write it with '
         '`python tools/experiments/compare.py --work-dir results/protocol --report-only --ratios 0.05 0.1 '
-        '--results-doc docs/results.md`')
+        '--results-doc docs/results.md README.md`')

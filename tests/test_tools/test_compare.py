@@ -74,6 +74,13 @@ def test_results_document_without_its_table_is_refused_before_training(tmp_path:
     message = _error([*argv, '--results-doc', str(document)])
     assert str(document) in message and '<!-- protocol-table: ... -->' in message
     assert not osp.exists(tmp_path / 'protocol')
+    # Of several documents, the one that cannot take the tables is named, whichever place it has.
+    ready = tmp_path / 'ready.md'
+    ready.write_text('<!-- protocol-table: t -->\n<!-- /protocol-table -->\n'
+                     '<!-- protocol-steps-table: t -->\n<!-- /protocol-steps-table -->\n')
+    message = _error([*argv, '--results-doc', str(ready), str(document)])
+    assert str(document) in message and str(ready) not in message
+    assert not osp.exists(tmp_path / 'protocol')
 
 
 def test_ratio_without_split_file_or_config_is_named(tmp_path: Path) -> None:
@@ -197,23 +204,28 @@ def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, t
     assert report['summary']['cells'][0]['mIoU']['n'] == 1
     assert osp.isfile(osp.join(work_dir, 'results.md')) and osp.isfile(osp.join(work_dir, 'curves_0.05.png'))
 
-    # The report's tables beside the paper's ablation and of what each step adds go into a results document,
-    # its prose kept; a grid of sup-only alone has no step to show, so the stale steps row goes.
-    document = tmp_path / 'results_doc.md'
-    document.write_text('# Results\n\nProse.\n<!-- protocol-table: from the report -->\n| old |\n'
-                        '<!-- /protocol-table -->\nBetween.\n<!-- protocol-steps-table: from the report -->\n'
-                        '| old step |\n<!-- /protocol-steps-table -->\nMore prose.\n')
-    compare.main([*argv, '--report-only', '--results-doc', str(document)])
+    # The report's tables beside the paper's ablation and of what each step adds go into every results
+    # document named (the results page and the README), their prose kept; a grid of sup-only alone has no
+    # step to show, so the stale steps row goes.
+    documents = [tmp_path / 'results_doc.md', tmp_path / 'README.md']
+    for document in documents:
+        document.write_text(f'# {document.stem}\n\nProse.\n<!-- protocol-table: from the report -->\n| old |\n'
+                            '<!-- /protocol-table -->\nBetween.\n<!-- protocol-steps-table: from the report -->\n'
+                            '| old step |\n<!-- /protocol-steps-table -->\nMore prose.\n')
+    compare.main([*argv, '--report-only', '--results-doc', *map(str, documents)])
     out = capsys.readouterr().out
-    assert f'{document}: its protocol-table updated' in out and f'{document}: its protocol-steps-table updated' in out
-    table = marked_table(document.read_text()).splitlines()
-    steps = marked_table(document.read_text(), name='protocol-steps-table').splitlines()
     with open(osp.join(work_dir, 'results.md')) as stream:
         report_lines = stream.read().splitlines()
-    assert table[0].startswith('| L_sup |') and all(line in report_lines for line in table) and steps == []
-    assert any(line.startswith('| x |  |  |  | sup-only |') and '(n=1)' in line for line in table)
-    assert document.read_text().startswith('# Results\n\nProse.\n') and '\nBetween.\n' in document.read_text()
-    assert document.read_text().endswith('More prose.\n')
+    for document in documents:
+        assert f'{document}: its protocol-table updated' in out
+        assert f'{document}: its protocol-steps-table updated' in out
+        table = marked_table(document.read_text()).splitlines()
+        steps = marked_table(document.read_text(), name='protocol-steps-table').splitlines()
+        assert table[0].startswith('| L_sup |') and all(line in report_lines for line in table) and steps == []
+        assert any(line.startswith('| x |  |  |  | sup-only |') and '(n=1)' in line for line in table)
+        text = document.read_text()
+        assert text.startswith(f'# {document.stem}\n\nProse.\n') and '\nBetween.\n' in text
+        assert text.endswith('More prose.\n')
 
     # Another schedule in the same work dir is refused, not mixed with this run.
     message = _error([arg if arg != '4' else '6' for arg in argv])

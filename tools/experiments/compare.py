@@ -7,7 +7,8 @@ test_metrics.json exists is skipped, a run with checkpoints resumes from the las
 a work dir holding another config's run is refused. After every trained run and at the end the report is
 rewritten: <work-dir>/results.json (every run: per-class test IoU of both checkpoints, validation and loss
 curves), results.md (mean ± std over seeds, paired per-seed differences to sup-only, per-class IoU) and
-curves_<ratio>.png; with --results-doc, the table beside the paper's ablation also goes into that document.
+curves_<ratio>.png; with --results-doc, the tables beside the paper's ablation and of what each step adds also
+go into those documents.
 The report covers every run finished in <work-dir> whose config this call would build (the same world,
 schedule and subsets), also runs outside the grid asked for: a call for one run never drops the others.
 
@@ -19,15 +20,15 @@ Examples:
     # a smoke run: 10 iterations, small validation and test subsets, on a small world
     python tools/experiments/compare.py --data-root /tmp/world --work-dir /tmp/protocol --iters 10 \
         --val-interval 5 --val-samples 6 --test-samples 6 --methods sup-only mean-teacher --ratios 0.1 --seeds 0
-    # the report of what has finished, training nothing, and its table copied into the results document
-    python tools/experiments/compare.py --report-only --results-doc docs/results.md
+    # the report of what has finished, training nothing, and its tables copied into the results page and README
+    python tools/experiments/compare.py --report-only --results-doc docs/results.md README.md
 """
 import argparse
 import os.path as osp
 import shlex
 import sys
 import time
-from typing import List, Optional, Sequence
+from typing import List, Sequence
 
 from projects.SemiBEVSeg.semibevseg.experiments import (BASELINE_METHOD, DEFAULT_METHODS, DEFAULT_RATIOS, DEFAULT_SEEDS,
                                                         DOCUMENT_TABLES, PROTOCOL_METHODS, RESULT_FILE, ProtocolError,
@@ -92,8 +93,12 @@ def parse_args(argv: Sequence[str] = None) -> argparse.Namespace:
     parser.add_argument('--report-only', action='store_true', help='write the report of the finished runs only')
     parser.add_argument(
         '--results-doc',
-        help='also write the table beside the paper\'s ablation into this Markdown document, between its '
-        '"<!-- protocol-table: ... -->" and "<!-- /protocol-table -->" lines (e.g. docs/results.md)')
+        nargs='+',
+        default=[],
+        metavar='DOCUMENT',
+        help='also write the tables beside the paper\'s ablation and of what each step adds into these Markdown '
+        'documents, each between its "<!-- protocol-table: ... -->" and "<!-- /protocol-table -->" lines and its '
+        'protocol-steps-table lines (e.g. docs/results.md README.md)')
     return parser.parse_args(argv)
 
 
@@ -127,8 +132,8 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
         raise ProtocolError(f'--max-runs must not be negative, got {args.max_runs}')
     runs = build_grid(args.methods, args.ratios, args.seeds, REPO_ROOT)
     counts = check_world(args.data_root, args.ratios)
-    if args.results_doc:
-        check_results_document(args.results_doc)  # before any training, not after hours of it
+    for document in args.results_doc:
+        check_results_document(document)  # before any training, not after hours of it
     overrides = run_overrides(args)
     configs = {run.name: run_config(run, REPO_ROOT, osp.join(args.work_dir, run.name), overrides) for run in runs}
     states = {run.name: run_state(configs[run.name], config_fingerprint(configs[run.name])) for run in runs}
@@ -198,18 +203,18 @@ def run_protocol(args: argparse.Namespace, argv: List[str]) -> dict:
     return outputs
 
 
-def write_report(results: List[dict], work_dir: str, protocol: dict, results_doc: Optional[str] = None) -> dict:
+def write_report(results: List[dict], work_dir: str, protocol: dict, results_docs: Sequence[str] = ()) -> dict:
     """The report of the runs finished so far (after every trained run and at the end), its tables beside the
-    paper's ablation and of what each step adds also into ``results_doc``."""
+    paper's ablation and of what each step adds also into each of ``results_docs``."""
     title = (f'Semi-BEVseg protocol: {", ".join(protocol["methods"])} at '
              f'{", ".join(f"{100 * r:g} %" for r in protocol["ratios"])} labels, seeds '
              f'{" ".join(map(str, protocol["seeds"]))}')
     methods = [PROTOCOL_METHODS[name] for name in protocol['methods']]
     outputs = write_protocol_outputs(results, work_dir, BEV_CLASSES, BASELINE_METHOD, protocol, title, methods)
-    if results_doc:
+    for document in results_docs:
         for name, output in DOCUMENT_TABLES.items():
-            if write_results_document_table(results_doc, outputs[output], name):
-                print(f'[protocol] {results_doc}: its {name} updated')
+            if write_results_document_table(document, outputs[output], name):
+                print(f'[protocol] {document}: its {name} updated')
     return outputs
 
 
