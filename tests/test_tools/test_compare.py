@@ -219,11 +219,11 @@ def test_stopped_run_resumes_and_finished_run_is_skipped(three_way_world: str, t
     for document in documents:
         assert f'{document}: its protocol-table updated' in out
         assert f'{document}: its protocol-steps-table updated' in out
-        table = marked_table(document.read_text()).splitlines()
-        steps = marked_table(document.read_text(), name='protocol-steps-table').splitlines()
+        text = document.read_text()
+        table = marked_table(text).splitlines()
+        steps = marked_table(text, name='protocol-steps-table').splitlines()
         assert table[0].startswith('| L_sup |') and all(line in report_lines for line in table) and steps == []
         assert any(line.startswith('| x |  |  |  | sup-only |') and '(n=1)' in line for line in table)
-        text = document.read_text()
         assert text.startswith(f'# {document.stem}\n\nProse.\n') and '\nBetween.\n' in text
         assert text.endswith('More prose.\n')
 
